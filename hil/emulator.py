@@ -1,7 +1,7 @@
 """The plant emulator: the profile's plant model integrated in real time.
 
 It plays the machine for hardware-in-the-loop tests: a thread integrates the
-plant (``rtctl.plugins.resolve("plant model", profile.plant.model)``) on its
+plant (``rtctl.plugins.resolve("plant", profile.plant.model, profile.path)``) on its
 own absolute-deadline monotonic loop at ``oversample`` x the controller's scan
 rate, and the device servers (Modbus, CAN, serial) read its encoders and
 drive its actuators through :meth:`raw_inputs` and :meth:`command`.
@@ -63,7 +63,7 @@ class PlantEmulator:
             raise ConfigError(f"emulator oversample must be >= 1 (a rate >= the controller's), got {oversample}")
         self.profile = profile
         if plant is None:
-            model = plugins.resolve("plant model", profile.plant.model)
+            model = plugins.resolve("plant", profile.plant.model, profile.path)
             plant = model(profile.plant.params)
         self.plant = plant
         self.period = profile.scan.period

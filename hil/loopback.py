@@ -27,7 +27,7 @@ class LoopbackDevice:
     def __init__(self, profile: Any, link: str, faults: FaultPlan | None = None, oversample: float = 2.0) -> None:
         transport = "can" if link == "can-virtual" else link
         self.link = link
-        self.params = link_params(profile, transport, plugins.params_type("transport", transport), {})
+        self.params = link_params(profile, transport, plugins.params_type("transport", transport, profile.path), {})
         self.emulator = PlantEmulator(profile, oversample=oversample, faults=faults)
         self.faults = self.emulator.faults
         self.emulator.start()

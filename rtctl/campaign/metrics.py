@@ -51,7 +51,7 @@ def analogue_outputs(profile) -> list:
 
 def columns(profile) -> dict[str, str]:
     """Every metric column a trial of ``profile`` can fill, with its type (``float``, ``bool``, ``str``)."""
-    model = plugins.resolve("plant model", profile.plant.model)
+    model = plugins.resolve("plant", profile.plant.model, profile.path)
     out = {"balanced": "bool", "caught_time": "float", "fell_time": "float", "fault": "str"}
     out.update({f"rms.{s}": "float" for s in model.state_names})
     for channel in analogue_outputs(profile):

@@ -158,7 +158,7 @@ def load_campaign(path: str, overrides: dict[str, Any] | None = None) -> Campaig
                                   name)
         if resolved not in controllers:
             controllers.append(resolved)
-    model = plugins.resolve("plant model", profile.plant.model)
+    model = plugins.resolve("plant", profile.plant.model, profile.path)
     if spec.balance.state not in model.state_names:
         raise converter.error(("balance", "state"), f"a state of {model.model} ({', '.join(model.state_names)})",
                               spec.balance.state)
@@ -232,7 +232,7 @@ def target_info(campaign: Campaign, target: str, converter: _Converter,
     keypath = keypath or ("parameters", target)
     profile = campaign.profile
     head, _, name = target.partition(".")
-    model = plugins.resolve("plant model", profile.plant.model)
+    model = plugins.resolve("plant", profile.plant.model, profile.path)
     if head == "plant":
         return _params_field(profile.plant.params, name, keypath, converter, "plant model Params")
     if head == "initial":

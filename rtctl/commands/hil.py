@@ -80,7 +80,7 @@ def serve(args: argparse.Namespace) -> int:
     # device threads hand frames to each other: switch the GIL within ~0.1 ms, not 5 ms
     sys.setswitchinterval(1e-4)
     profile = load_profile(args.profile)
-    params = link_params(profile, args.link, plugins.params_type("transport", args.link), {})
+    params = link_params(profile, args.link, plugins.params_type("transport", args.link, profile.path), {})
     emulator = PlantEmulator(profile, oversample=args.oversample, faults=FaultPlan.from_args(args))
     stop = threading.Event()
 

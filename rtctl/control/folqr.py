@@ -122,7 +122,7 @@ def linear_model(profile: Any):
     """(A, B) of the profile's plant about upright, from its ``linear_model()`` (seed 002 eq. 9)."""
     from rtctl.plugins import resolve
 
-    model_type = resolve("plant model", profile.plant.model)
+    model_type = resolve("plant", profile.plant.model, profile.path)
     model = model_type(profile.plant.params)
     if not hasattr(model, "linear_model"):
         raise ConfigError(f"{profile.path}: plant.model {profile.plant.model!r}: expected a model with "

@@ -113,7 +113,7 @@ def design_gain(params: Params, profile: Profile) -> np.ndarray:
     """K from the plant's linear model and Q, R (or as given); checked for stability."""
     from rtctl.design.lqr import closed_loop_poles, lqr   # design-time: scipy only when a profile builds one
 
-    model = plugins.resolve("plant model", profile.plant.model)(profile.plant.params)
+    model = plugins.resolve("plant", profile.plant.model, profile.path)(profile.plant.params)
     A, B = model.linear_model()
     n = len(params.positions)
     if A.shape[0] != 2 * n:

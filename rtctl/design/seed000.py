@@ -89,7 +89,7 @@ TABLE_II = ((1.0, 1.0, 1.0), (1.0, 1.0, 2.0), (1.0, 2.0, 1.0), (2.0, 1.0, 2.0), 
 # -- the model --------------------------------------------------------------------
 def coefficients(profile: Profile) -> dict[str, float]:
     """a1..a6 of eq. (26) and the physical figures behind them (SI)."""
-    plant = plugins.resolve("plant model", profile.plant.model)(profile.plant.params)
+    plant = plugins.resolve("plant", profile.plant.model, profile.path)(profile.plant.params)
     p = profile.plant.params
     M, m, l, g = p.cart_mass, p.pendulum_mass, p.pendulum_length, p.gravity
     drive = float(getattr(plant, "drive_gain", 0.0))
@@ -299,7 +299,7 @@ def two_loop_design(profile: Profile, Q=TWO_LOOP_Q, R: float = TWO_LOOP_R) -> di
 
 def _two_loop_discrete(profile: Profile, K: np.ndarray, h: float) -> dict[str, Any]:
     """The PI + PI speed command on the plant's own linearisation (drive lag, force model), sampled at h."""
-    plant = plugins.resolve("plant model", profile.plant.model)(profile.plant.params)
+    plant = plugins.resolve("plant", profile.plant.model, profile.path)(profile.plant.params)
     A, B = plant.linear_model()  # input: signed pulse frequency, Hz
     B = B / plant.speed_per_hz  # input: commanded speed, m/s
     n = A.shape[0]

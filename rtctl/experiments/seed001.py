@@ -50,7 +50,7 @@ def evaluate(run, cart_reference: float) -> dict:
     plant = run.profile.plant
     from rtctl.plugins import resolve
 
-    model = resolve("plant model", plant.model)(plant.params)
+    model = resolve("plant", plant.model, run.profile.path)(plant.params)
     t = run.t
     names = model.state_names
     states = np.column_stack([run.states[n] for n in names])

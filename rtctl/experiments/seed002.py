@@ -183,7 +183,7 @@ def motor_voltage(result, scene: Scenario) -> np.ndarray:
 
     from rtctl.plugins import resolve
 
-    model = resolve("plant model", result.profile.plant.model)(result.profile.plant.params)
+    model = resolve("plant", result.profile.plant.model, result.profile.path)(result.profile.plant.params)
     offsets = DisturbanceSet([d for d in scene.disturbances if d.kind != "parameter"], model)
     index = model.input_names.index("voltage")
     out = [0.0] * len(model.input_names)

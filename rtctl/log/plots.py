@@ -135,7 +135,7 @@ def _state_units(profile) -> dict[str, str]:
     units.update({c.name: c.unit for c in profile.io.inputs})
     from rtctl import plugins
 
-    model = plugins.resolve("plant model", profile.plant.model)
+    model = plugins.resolve("plant", profile.plant.model, profile.path)
     for name in model.state_names:
         if name not in units:
             if name.endswith("_rate"):

@@ -299,6 +299,11 @@ class _Converter:
         shown = found if isinstance(found, str) and found.startswith("<") else _short_repr(found)
         return ConfigError(f"{where}: {_dotted(keypath) or 'top level'}: expected {expected}, found {shown}")
 
+    def plugin_error(self, keypath: tuple, exc: ConfigError) -> ConfigError:
+        """A plugin lookup's error, behind the profile line and key that named the reference."""
+        line = self.error(keypath, "", "").args[0].split(": ", 1)[0]
+        return ConfigError(f"{line}: {_dotted(keypath)}: {exc}")
+
     def convert(self, value: Any, tp: Any, keypath: tuple, meta: dict | None = None,
                 unit: str | None = None) -> Any:
         meta = meta or {}
@@ -415,14 +420,14 @@ class _Converter:
             raise self.error(keypath, f"consistent {tp.__name__} settings", f"<{exc}>") from None
 
     def plugin_params(self, tp: type, value: dict, keypath: tuple) -> type:
-        key, kind = ("model", "plant model") if tp is PlantConfig else ("kind", "controller kind")
+        key, kind = ("model", "plant") if tp is PlantConfig else ("kind", "program")
         name = value.get(key)
         if not isinstance(name, str):
             raise self.error(keypath + (key,), f"the name of a {kind}", name)
         try:
-            return plugins.params_type(kind, name)
+            return plugins.params_type(kind, name, self.filename)
         except ConfigError as exc:
-            raise self.error(keypath + (key,), str(exc).split("; ", 1)[-1], name) from None
+            raise self.plugin_error(keypath + (key,), exc) from None
 
     def convert_links(self, value: Any, keypath: tuple) -> dict[str, Any]:
         if value is None:
@@ -432,9 +437,9 @@ class _Converter:
         links = {}
         for name, settings in value.items():
             try:
-                params = plugins.params_type("transport", name)
+                params = plugins.params_type("transport", name, self.filename)
             except ConfigError as exc:
-                raise self.error(keypath + (name,), str(exc).split("; ", 1)[-1], name) from None
+                raise self.plugin_error(keypath + (name,), exc) from None
             links[name] = self.convert(settings, params, keypath + (name,))
         return links
 
@@ -447,7 +452,7 @@ def _check_cross_references(profile: Profile, converter: _Converter) -> None:
     for i, name in enumerate(names):
         if name in names[:i]:
             raise converter.error(("io",), "unique channel names", name)
-    model = plugins.resolve("plant model", profile.plant.model)
+    model = plugins.resolve("plant", profile.plant.model, profile.path)
     for i, channel in enumerate(profile.io.inputs):
         if channel.source not in model.output_names:
             raise converter.error(("io", "inputs", i, "signal"),

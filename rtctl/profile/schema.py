@@ -95,7 +95,7 @@ class Disturbance:
 
 @dataclass(frozen=True, kw_only=True)
 class PlantConfig:
-    model: str = option(doc="plant model in rtctl.plugins.PLANTS")
+    model: str = option(doc="plant model: an rtctl.plants entry point, module:attribute or ./file.py:attribute")
     params: Any = option(doc="the model's Params")
     initial: dict[str, float] = quantity("any", None, doc="initial state by state name (others 0)")
     max_step: float = quantity("s", 1e-3, minimum=1e-6, maximum=0.1, doc="longest RK4 sub-step")
@@ -131,7 +131,7 @@ class ScanConfig:
 
 @dataclass(frozen=True, kw_only=True)
 class ControllerConfig:
-    kind: str = option(doc="controller kind in rtctl.plugins.CONTROLLERS")
+    kind: str = option(doc="program: an rtctl.programs entry point, module:attribute or ./file.py:attribute")
     params: Any = option(doc="the kind's Params")
     summary: str = option("", doc="one line for listings")
 

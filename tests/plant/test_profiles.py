@@ -24,7 +24,7 @@ REFERENCE_LQR = {"cp1h-cart": "lqr-reference", "quanser-rip": "stand-in", "gobil
 @pytest.mark.parametrize("name, model", MACHINES.items())
 def test_profile_writes_every_plant_parameter_and_matches_the_model_defaults(name, model):
     raw = yaml.safe_load((PROFILES / f"{name}.yaml").read_text())
-    params_type = plugins.params_type("plant model", model)
+    params_type = plugins.params_type("plant", model)
     assert raw["plant"]["model"] == model
     assert set(raw["plant"]["params"]) == {f.name for f in dataclasses.fields(params_type)}
     profile = load_profile(name)
@@ -37,7 +37,7 @@ def test_profile_writes_every_plant_parameter_and_matches_the_model_defaults(nam
 def test_reference_lqr_is_stable_on_the_linear_model(name, model):
     profile = load_profile(name)
     params = profile.controller_config(REFERENCE_LQR[name]).params
-    plant = plugins.resolve("plant model", model)(profile.plant.params)
+    plant = plugins.resolve("plant", model)(profile.plant.params)
     A, B = plant.linear_model()
     design = lqr(A, B, np.diag(params.Q), [[params.R]])
     assert np.all(design.poles.real < 0)
