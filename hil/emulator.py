@@ -1,7 +1,7 @@
 """The plant emulator: the profile's plant model integrated in real time.
 
 It plays the machine for hardware-in-the-loop tests: a thread integrates the
-plant (``rtctl.plugins.resolve("plant", profile.plant.model, profile.path)``) on its
+plant (:func:`rtctl.plant.build`) on its
 own absolute-deadline monotonic loop at ``oversample`` x the controller's scan
 rate, and the device servers (Modbus, CAN, serial) read its encoders and
 drive its actuators through :meth:`raw_inputs` and :meth:`command`.
@@ -30,7 +30,7 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-from rtctl import plugins
+from rtctl.plant import build, require
 from rtctl.errors import ConfigError
 from rtctl.plant.model import PlantModel, integrate
 from rtctl.scaling.linear import ChannelScaling
@@ -62,9 +62,9 @@ class PlantEmulator:
         if oversample < 1.0:
             raise ConfigError(f"emulator oversample must be >= 1 (a rate >= the controller's), got {oversample}")
         self.profile = profile
+        require(profile, "the plant emulator")
         if plant is None:
-            model = plugins.resolve("plant", profile.plant.model, profile.path)
-            plant = model(profile.plant.params)
+            plant = build(profile)
         self.plant = plant
         self.period = profile.scan.period
         self.tick_period = profile.scan.period / oversample

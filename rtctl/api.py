@@ -20,8 +20,9 @@ import importlib
 from typing import Any
 
 from rtctl.control.program import Program
-from rtctl.errors import ConfigError, DesignError, RtctlError, TransportError
+from rtctl.errors import ConfigError, DesignError, FieldError, RtctlError, TransportError
 from rtctl.image import ProcessImage
+from rtctl.plant.builder import build as build_plant
 from rtctl.plant.model import PlantModel, integrate, rk4_step
 from rtctl.profile.fields import number, option, quantity
 from rtctl.transports.base import Status, Transport
@@ -34,8 +35,8 @@ API_VERSION = "1.0"
 _LAZY = {"blocks": "rtctl.blocks", "testing": "rtctl.testing", "plugins": "rtctl.plugins"}
 
 __all__ = [
-    "API_VERSION", "ConfigError", "DesignError", "PlantModel", "ProcessImage", "Program", "RtctlError",
-    "Status", "Transport", "TransportError", "UNITS", "integrate", "number", "option", "parse_quantity",
+    "API_VERSION", "ConfigError", "DesignError", "FieldError", "PlantModel", "ProcessImage", "Program", "RtctlError",
+    "Status", "Transport", "TransportError", "UNITS", "build_plant", "integrate", "number", "option", "parse_quantity",
     "quantity", "rk4_step", *_LAZY,
 ]
 

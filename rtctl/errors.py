@@ -48,3 +48,27 @@ class RuntimeFault(RtctlError, RuntimeError):
     """The runtime entered its fault state; the message is the fault's reason."""
 
     exit_code = 4
+
+
+class FieldError(ConfigError):
+    """A settings dataclass refuses a combination of its fields (raised in ``__post_init__``).
+
+    The loader turns it into its one line, at the line of the key named.
+
+    Parameters
+    ----------
+    key
+        Key path below the dataclass, e.g. ``("b",)`` or ``("blocks", 2, "input")``.
+    expected
+        What the key should hold, in words.
+    found
+        The value found, or its description in angle brackets (``"<2x3>"``).
+    """
+
+    def __init__(self, key: tuple, expected: str, found: object) -> None:
+        self.key = tuple(key)
+        self.expected = expected
+        self.found = found
+        where = "".join(f"[{k}]" if isinstance(k, int) else f".{k}" for k in self.key).lstrip(".")
+        shown = found if isinstance(found, str) and found.startswith("<") else repr(found)
+        super().__init__(f"{where}: expected {expected}, found {shown}")

@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from rtctl import plugins
+from rtctl.plant import build
 
 #: seed 001 Table II figures kept per trial: column -> (state label, figure)
 TABLE_II = {"t2.t_settle_x": ("x", "settling_time"), "t2.t_rise_x": ("x", "rise_time"),
@@ -51,7 +51,7 @@ def analogue_outputs(profile) -> list:
 
 def columns(profile) -> dict[str, str]:
     """Every metric column a trial of ``profile`` can fill, with its type (``float``, ``bool``, ``str``)."""
-    model = plugins.resolve("plant", profile.plant.model, profile.path)
+    model = build(profile)
     out = {"balanced": "bool", "caught_time": "float", "fell_time": "float", "fault": "str"}
     out.update({f"rms.{s}": "float" for s in model.state_names})
     for channel in analogue_outputs(profile):

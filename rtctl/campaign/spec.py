@@ -46,6 +46,7 @@ from pathlib import Path
 from typing import Any
 
 from rtctl import plugins
+from rtctl.plant import build
 from rtctl.errors import ConfigError
 from rtctl.profile.fields import number, option, quantity
 from rtctl.profile.loader import _Converter, _read_yaml, find_profile, load_profile
@@ -158,7 +159,7 @@ def load_campaign(path: str, overrides: dict[str, Any] | None = None) -> Campaig
                                   name)
         if resolved not in controllers:
             controllers.append(resolved)
-    model = plugins.resolve("plant", profile.plant.model, profile.path)
+    model = build(profile)
     if spec.balance.state not in model.state_names:
         raise converter.error(("balance", "state"), f"a state of {model.model} ({', '.join(model.state_names)})",
                               spec.balance.state)
@@ -232,7 +233,7 @@ def target_info(campaign: Campaign, target: str, converter: _Converter,
     keypath = keypath or ("parameters", target)
     profile = campaign.profile
     head, _, name = target.partition(".")
-    model = plugins.resolve("plant", profile.plant.model, profile.path)
+    model = build(profile)
     if head == "plant":
         return _params_field(profile.plant.params, name, keypath, converter, "plant model Params")
     if head == "initial":

@@ -57,6 +57,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from rtctl.plant import require
+    from rtctl.profile.loader import load_profile
+
+    require(load_profile(args.profile), f"rtctl hil {args.hil_command}")
     if args.hil_command == "serve":
         return serve(args)
     from rtctl_hil.closed_loop import format_report, run_test

@@ -16,7 +16,9 @@ import sys
 
 from rtctl.errors import ConfigError, RuntimeFault
 from rtctl.log.status import LiveStatus, StatusFigures
+from rtctl.log.settle import SettleVerdict
 from rtctl.log.verdict import BalanceVerdict
+from rtctl.plant import require
 from rtctl.profile.loader import load_profile, merge_overrides, read_override
 from rtctl.scan.lifecycle import State
 from rtctl.commands.arguments import check_writable, seconds
@@ -68,6 +70,8 @@ def main(args: argparse.Namespace) -> int:
     overrides = merge_overrides(read_override(args.override) if args.override else None, _realtime_overrides(args),
                                 _web_overrides(args))
     profile = load_profile(args.profile, overrides)
+    if args.fast:
+        require(profile, "rtctl run --fast")
     sim_options = {"seed": args.seed} if args.seed is not None else {}
     checked = preflight(profile, args.controller, args.io, hmi=not args.no_hmi, log=bool(args.log),
                         sim_options=sim_options)
@@ -82,7 +86,7 @@ def main(args: argparse.Namespace) -> int:
         for message in getattr(transport, "warnings", ()):
             warn(message)
         budget = None if args.fast else check_feasible(profile, transport, args.controller)
-        verdict = BalanceVerdict.for_profile(profile)
+        verdict = BalanceVerdict.for_profile(profile) or SettleVerdict.for_profile(profile)
         housekeepers = _housekeepers(profile, args) + ([verdict] if verdict else [])
         executor = build_executor(profile, program, transport, simulated=args.fast, duration_s=args.duration,
                                   realtime=not args.no_rt, warn=warn, housekeepers=housekeepers)

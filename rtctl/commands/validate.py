@@ -13,6 +13,7 @@ import argparse
 
 from rtctl.profile.loader import load_profile
 from rtctl.scan.preflight import preflight
+from rtctl.scan.runtime import transport_scheme
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -23,8 +24,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     profile = load_profile(args.profile)
+    field_only = profile.plant is None and args.io is None and transport_scheme(profile.io.backend) == "sim"
     if not args.load_only:
-        preflight(profile, url=args.io, every_controller=True)
+        preflight(profile, url=args.io, every_controller=True, transport=not field_only)
     print(f"{profile.path}: ok ({profile.name}: {len(profile.io.inputs)} inputs, {len(profile.io.outputs)} outputs, "
-          f"controllers {', '.join(profile.controllers)}; default {profile.controller})")
+          f"controllers {', '.join(profile.controllers)}; default {profile.controller})"
+          + ("; no plant: it runs on field I/O only (rtctl run --io URL)" if profile.plant is None else ""))
     return 0

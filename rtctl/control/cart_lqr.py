@@ -47,9 +47,9 @@ class Params:
 
 def plant_linear_model(profile) -> tuple[np.ndarray, np.ndarray]:
     """``(A, B)`` of the profile's plant about upright at rest, for the voltage input."""
-    from rtctl.plugins import resolve
+    from rtctl.plant import build
 
-    plant = resolve("plant", profile.plant.model, profile.path)(profile.plant.params)
+    plant = build(profile)
     if not hasattr(plant, "linear_model"):
         raise ConfigError(f"plant.model: {profile.plant.model!r} has no linear_model(); "
                           f"the seed 001 controllers need one")

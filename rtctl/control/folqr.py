@@ -120,10 +120,9 @@ class Params:
 
 def linear_model(profile: Any):
     """(A, B) of the profile's plant about upright, from its ``linear_model()`` (seed 002 eq. 9)."""
-    from rtctl.plugins import resolve
+    from rtctl.plant import build
 
-    model_type = resolve("plant", profile.plant.model, profile.path)
-    model = model_type(profile.plant.params)
+    model = build(profile)
     if not hasattr(model, "linear_model"):
         raise ConfigError(f"{profile.path}: plant.model {profile.plant.model!r}: expected a model with "
                           "linear_model() (A, B about upright) for the LQR design, found none")

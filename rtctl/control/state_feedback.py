@@ -19,7 +19,7 @@ from typing import Literal
 
 import numpy as np
 
-from rtctl import plugins
+from rtctl.plant import build
 from rtctl.control.program import Program
 from rtctl.errors import ConfigError
 from rtctl.image import ProcessImage
@@ -113,7 +113,7 @@ def design_gain(params: Params, profile: Profile) -> np.ndarray:
     """K from the plant's linear model and Q, R (or as given); checked for stability."""
     from rtctl.design.lqr import closed_loop_poles, lqr   # design-time: scipy only when a profile builds one
 
-    model = plugins.resolve("plant", profile.plant.model, profile.path)(profile.plant.params)
+    model = build(profile)
     A, B = model.linear_model()
     n = len(params.positions)
     if A.shape[0] != 2 * n:

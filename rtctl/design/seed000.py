@@ -58,7 +58,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
-from rtctl import plugins
+from rtctl.plant import build
 from rtctl.control.pid190 import gains_from_words, words_from_gains
 from rtctl.control.plc_flow import INVERTED, Params as PlcParams, loop_scaling, region_words
 from rtctl.design.checks import check_placement
@@ -89,7 +89,7 @@ TABLE_II = ((1.0, 1.0, 1.0), (1.0, 1.0, 2.0), (1.0, 2.0, 1.0), (2.0, 1.0, 2.0), 
 # -- the model --------------------------------------------------------------------
 def coefficients(profile: Profile) -> dict[str, float]:
     """a1..a6 of eq. (26) and the physical figures behind them (SI)."""
-    plant = plugins.resolve("plant", profile.plant.model, profile.path)(profile.plant.params)
+    plant = build(profile)
     p = profile.plant.params
     M, m, l, g = p.cart_mass, p.pendulum_mass, p.pendulum_length, p.gravity
     drive = float(getattr(plant, "drive_gain", 0.0))
@@ -299,7 +299,7 @@ def two_loop_design(profile: Profile, Q=TWO_LOOP_Q, R: float = TWO_LOOP_R) -> di
 
 def _two_loop_discrete(profile: Profile, K: np.ndarray, h: float) -> dict[str, Any]:
     """The PI + PI speed command on the plant's own linearisation (drive lag, force model), sampled at h."""
-    plant = plugins.resolve("plant", profile.plant.model, profile.path)(profile.plant.params)
+    plant = build(profile)
     A, B = plant.linear_model()  # input: signed pulse frequency, Hz
     B = B / plant.speed_per_hz  # input: commanded speed, m/s
     n = A.shape[0]

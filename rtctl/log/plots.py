@@ -121,7 +121,7 @@ def plot_results(series: Mapping[str, object], path: str, title: str | None = No
         rows.append((name, units.get(name, "1"),
                      [(k, r.t, r.trace[name]) for k, r in series.items() if name in r.trace]))
     duration = max(float(r.t[-1]) if len(r.t) else 0.0 for r in series.values())
-    disturbances = getattr(first, "disturbances", None) or profile.plant.disturbances
+    disturbances = getattr(first, "disturbances", None) or (profile.plant.disturbances if profile.plant else ())
     faults = [f"{k}: {r.fault}" for k, r in series.items() if r.fault]
     heading = title or f"{profile.name}: {', '.join(series)}"
     if faults:
@@ -133,10 +133,11 @@ def _state_units(profile) -> dict[str, str]:
     """SI dimension of each plant state: from the matching channel, else from the state's name."""
     units = {c.source: c.unit for c in profile.io.inputs}
     units.update({c.name: c.unit for c in profile.io.inputs})
-    from rtctl import plugins
+    if profile.plant is None:
+        return units
+    from rtctl.plant import build
 
-    model = plugins.resolve("plant", profile.plant.model, profile.path)
-    for name in model.state_names:
+    for name in build(profile).state_names:
         if name not in units:
             if name.endswith("_rate"):
                 units[name] = "rad/s"

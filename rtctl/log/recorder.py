@@ -183,7 +183,7 @@ class Recorder:
         """A recorder with the profile's ``log`` section, channel units and name in the header."""
         import dataclasses
 
-        disturbances = [dataclasses.asdict(d) for d in profile.plant.disturbances]
+        disturbances = [dataclasses.asdict(d) for d in (profile.plant.disturbances if profile.plant else ())]
         recorder = cls(path, profile.log, dict(metadata, profile=profile.name, disturbances=disturbances))
         recorder.units_of = {c.name: c.unit for c in profile.io.inputs + profile.io.outputs}
         return recorder

@@ -19,14 +19,24 @@ class PlantModel(abc.ABC):
     """A nonlinear continuous-time plant.
 
     Subclasses set ``state_names``, ``input_names`` and ``output_names`` and take
-    their parameters as one frozen dataclass (``Params``) in ``__init__``.
+    their parameters as one frozen dataclass (``Params``) in ``__init__``.  A
+    plant with fixed names sets them as class attributes; a plant whose names
+    follow from its ``Params`` (the generic plants) sets them on the instance
+    in ``__init__``.  Callers read them from a built plant
+    (:func:`rtctl.plant.build`), never from the class.
+
+    A plant with sampled parts (a discrete-time state space, a dead-time
+    buffer, a rate limiter) sets ``sampled`` and implements
+    :meth:`after_step`, which the integrator calls after every step.
     """
 
     #: registry name, e.g. ``"servo-cart-pole"``
     model: ClassVar[str] = "abstract"
-    state_names: ClassVar[tuple[str, ...]] = ()
-    input_names: ClassVar[tuple[str, ...]] = ()
-    output_names: ClassVar[tuple[str, ...]] = ()
+    state_names: tuple[str, ...] = ()
+    input_names: tuple[str, ...] = ()
+    output_names: tuple[str, ...] = ()
+    #: True when :meth:`after_step` must run after every integration step
+    sampled: bool = False
 
     @abc.abstractmethod
     def derivatives(self, t: float, x: Sequence[float], u: Sequence[float]) -> list[float]:
@@ -38,6 +48,14 @@ class PlantModel(abc.ABC):
 
     def constrain(self, x: list[float]) -> list[float]:
         """Apply hard constraints (end stops) after each integration step; default none."""
+        return x
+
+    def after_step(self, t0: float, t1: float, x: list[float], u: Sequence[float]) -> list[float]:
+        """Sampled update after an integration step from ``t0`` to ``t1`` (s) with ``u`` held.
+
+        Called only when ``sampled`` is set; returns the state to continue from
+        (a discrete-time state advanced at its sample instants in ``(t0, t1]``).
+        """
         return x
 
     def energy(self, x: Sequence[float]) -> float:
@@ -56,7 +74,8 @@ class PlantModel(abc.ABC):
         return self.state_names.index(name)
 
     def describe(self) -> dict[str, Any]:
-        return {"model": self.model, "states": self.state_names, "inputs": self.input_names}
+        return {"model": self.model, "states": self.state_names, "inputs": self.input_names,
+                "outputs": self.output_names}
 
 
 def rk4_step(model: PlantModel, t: float, x: list[float], u: Sequence[float], h: float) -> list[float]:
@@ -68,9 +87,8 @@ def rk4_step(model: PlantModel, t: float, x: list[float], u: Sequence[float], h:
     k3 = f(t + half, [xi + half * ki for xi, ki in zip(x, k2)], u)
     k4 = f(t + h, [xi + h * ki for xi, ki in zip(x, k3)], u)
     sixth = h / 6.0
-    return model.constrain(
-        [xi + sixth * (a + 2.0 * b + 2.0 * c + d) for xi, a, b, c, d in zip(x, k1, k2, k3, k4)]
-    )
+    x = model.constrain([xi + sixth * (a + 2.0 * b + 2.0 * c + d) for xi, a, b, c, d in zip(x, k1, k2, k3, k4)])
+    return model.after_step(t, t + h, x, u) if model.sampled else x
 
 
 def integrate(model: PlantModel, t: float, x: list[float], u: Sequence[float], span: float,

@@ -22,6 +22,16 @@ from rtctl.profile.schema import Profile
 ErrorFactory = Callable[[tuple, str, Any], Exception]
 
 
+def _check_settle(profile: Profile, error: ErrorFactory) -> None:
+    """``settle.signal`` and a signal ``settle.setpoint`` name channels the profile has (trace: is checked at start)."""
+    channels = [f"input:{c.name}" for c in profile.io.inputs] + [f"output:{c.name}" for c in profile.io.outputs]
+    watch = profile.settle
+    for key in ("signal", "setpoint"):
+        value = getattr(watch, key)
+        if isinstance(value, str) and not value.startswith("trace:") and value not in channels:
+            raise error(("settle", key), f"a channel ({', '.join(channels)}) or trace:NAME", value)
+
+
 def check_profile(profile: Profile, error: ErrorFactory) -> None:
     """Raise ``error(...)`` for the first inconsistent setting of ``profile``."""
     io = profile.io
@@ -30,11 +40,13 @@ def check_profile(profile: Profile, error: ErrorFactory) -> None:
             raise error(("io", section), "at least one channel", "<an empty list>")
         for i, channel in enumerate(getattr(io, section)):
             _check_channel(channel, ("io", section, i), error)
+    if profile.settle is not None:
+        _check_settle(profile, error)
     fault = io.fault
     if fault.reconnect_min > fault.reconnect_max:
         raise error(("io", "fault", "reconnect_max"), f"a value >= reconnect_min ({fault.reconnect_min:g} s)",
                     fault.reconnect_max)
-    for i, disturbance in enumerate(profile.plant.disturbances):
+    for i, disturbance in enumerate(profile.plant.disturbances if profile.plant else ()):
         if disturbance.end is not None and disturbance.end < disturbance.start:
             raise error(("plant", "disturbances", i, "end"), f"a time >= start ({disturbance.start:g} s)",
                         disturbance.end)

@@ -21,7 +21,7 @@ from typing import Any, Literal
 import yaml
 
 from rtctl import plugins
-from rtctl.errors import ConfigError
+from rtctl.errors import ConfigError, FieldError
 from rtctl.profile.checks import check_profile
 from rtctl.profile.schema import ControllerConfig, PlantConfig, Profile
 from rtctl.units import parse_quantity
@@ -416,6 +416,8 @@ class _Converter:
             kwargs[name] = self.convert(value[name], field_type, sub, dict(field.metadata), unit)
         try:
             return tp(**kwargs)
+        except FieldError as exc:
+            raise self.error(keypath + exc.key, exc.expected, exc.found) from None
         except (TypeError, ValueError) as exc:
             raise self.error(keypath, f"consistent {tp.__name__} settings", f"<{exc}>") from None
 
@@ -452,7 +454,11 @@ def _check_cross_references(profile: Profile, converter: _Converter) -> None:
     for i, name in enumerate(names):
         if name in names[:i]:
             raise converter.error(("io",), "unique channel names", name)
-    model = plugins.resolve("plant", profile.plant.model, profile.path)
+    if profile.plant is None:
+        return
+    from rtctl.plant import build
+
+    model = build(profile)
     for i, channel in enumerate(profile.io.inputs):
         if channel.source not in model.output_names:
             raise converter.error(("io", "inputs", i, "signal"),

@@ -8,7 +8,7 @@ the ``Params`` dataclass of the plugin the profile names (``plant.model``,
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Literal
 
 from rtctl.profile.fields import number, option, quantity
@@ -239,12 +239,59 @@ class BalanceWatch:
 
 
 @dataclass(frozen=True, kw_only=True)
+class SettleWatch:
+    """What the end-of-run verdict of a set-point loop judges (see :mod:`rtctl.log.settle`).
+
+    ``setpoint`` is a value in the signal's unit (``0.5 m``) or a signal
+    (``trace:NAME``, ``input:NAME``); ``band`` a percentage of the step
+    (``2 %``) or an absolute value in the signal's unit (``5 mm``).
+    """
+
+    signal: str = option(doc="the controlled signal: input:NAME (a channel) or trace:NAME (a program signal)")
+    setpoint: Any = option(doc="its set-point: a value in the signal's unit, or input:NAME / trace:NAME")
+    band: Any = option("2 %", doc="settled within this of the set-point: a percentage of the step, or a value")
+    start: float = quantity("s", 0.0, minimum=0.0, doc="the step's time: judged from here on")
+    window: float = quantity("s", 1.0, minimum=0.0, exclusive_minimum=True,
+                             doc="the steady-state error is the mean error over the run's last window")
+    settling_time: float | None = quantity("s", None, minimum=0.0, doc="limit: settled within this long")
+    overshoot: float | None = quantity("1", None, minimum=0.0, doc="limit: overshoot, a fraction of the step (10 %)")
+    steady_state_error: float | None = quantity("any", None, minimum=0.0, doc="limit: |steady-state error|")
+    #: set from ``band`` at load: True when it is a percentage of the step
+    relative: bool = field(default=True, init=False)
+
+    def __post_init__(self) -> None:
+        from rtctl.errors import FieldError
+        from rtctl.units import parse_quantity
+
+        for key in ("signal",) + (("setpoint",) if isinstance(self.setpoint, str) and ":" in self.setpoint else ()):
+            value = getattr(self, key)
+            if value.partition(":")[0] not in ("input", "output", "trace") or not value.partition(":")[2]:
+                raise FieldError((key,), "input:NAME, output:NAME or trace:NAME", value)
+        if not (isinstance(self.setpoint, str) and ":" in self.setpoint):
+            try:
+                object.__setattr__(self, "setpoint", parse_quantity(self.setpoint, "any"))
+            except ValueError as exc:
+                raise FieldError(("setpoint",), "a value (0.5 m) or input:NAME / trace:NAME",
+                                 self.setpoint) from exc
+        band = self.band
+        relative = isinstance(band, str) and band.strip().endswith("%")
+        try:
+            value = parse_quantity(band, "any")
+        except ValueError:
+            raise FieldError(("band",), "a percentage of the step (2 %) or a value (5 mm)", band) from None
+        if not value > 0.0:
+            raise FieldError(("band",), "a band > 0", band)
+        object.__setattr__(self, "band", value)
+        object.__setattr__(self, "relative", relative)
+
+
+@dataclass(frozen=True, kw_only=True)
 class Profile:
     name: str = option()
     description: str = option(doc="one line for 'rtctl profiles'")
     source: str = option("", doc="where the figures come from (seed, table)")
     scan: ScanConfig = option()
-    plant: PlantConfig = option()
+    plant: PlantConfig | None = option(None, doc="the simulated plant; none = field I/O only (rtctl run --io URL)")
     io: IOConfig = option()
     controller: str = option(doc="default controller, a key of controllers")
     controllers: dict[str, ControllerConfig] = option()
@@ -254,6 +301,7 @@ class Profile:
     log: LogConfig = option(LogConfig(), doc="data logging with --log FILE")
     status: tuple[StatusField, ...] = option((), doc="the live status line's figures; empty = the program's status()")
     balance: BalanceWatch | None = option(None, doc="pendulum profiles: what the end-of-run verdict watches")
+    settle: SettleWatch | None = option(None, doc="set-point loops: what the end-of-run settling verdict judges")
     web: WebConfig | None = option(None, doc="the web dashboard of rtctl run; none = only with --web")
     path: str = option("", doc="file it was loaded from (set by the loader)")
 

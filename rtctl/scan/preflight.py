@@ -12,7 +12,8 @@ timing aside, which only opening the link and measuring can tell).  In order:
    settings, the link's timing arithmetic), not opened;
 5. the HMI register map resolves against the image and the program that will
    run (``param:`` names are online parameters of that controller);
-6. ``log.signals`` name columns a log of that program can record.
+6. ``log.signals`` name columns a log of that program can record;
+7. ``settle`` names signals of each checked program (``trace:`` names).
 """
 
 from __future__ import annotations
@@ -37,12 +38,12 @@ class Checked:
     """What passed: the program that will run (built, designed) and the transport (built, not open)."""
 
     program: Program
-    transport: Transport
+    transport: Transport | None
 
 
 def preflight(profile: Profile, controller: str | None = None, url: str | None = None, *,
               every_controller: bool = False, hmi: bool = True, log: bool = True,
-              sim_options: dict | None = None) -> Checked:
+              sim_options: dict | None = None, transport: bool = True) -> Checked:
     """Run the start-up checks; raise ConfigError (one line) for the first that fails.
 
     Parameters
@@ -54,6 +55,9 @@ def preflight(profile: Profile, controller: str | None = None, url: str | None =
     every_controller
         Build and design every controller of the profile (``rtctl validate``),
         not only the one that will run.
+    transport
+        Build the transport (``rtctl validate`` of a profile without a plant
+        and no ``--io`` has none to build: it runs on field I/O only).
     hmi, log
         Check the HMI register map (the registers served for each checked controller) /
         ``log.signals`` against the program that will run.
@@ -68,7 +72,15 @@ def preflight(profile: Profile, controller: str | None = None, url: str | None =
     for program in programs.values():
         program.bind(image)
     program = programs[running]
-    transport = build_transport(profile, url, **(sim_options or {}))
+    if profile.settle is not None:
+        from rtctl.log.settle import SettleVerdict
+
+        for name, built in programs.items():
+            try:
+                SettleVerdict.for_profile(profile).bind(image, built)
+            except ConfigError as exc:
+                raise ConfigError(f"{profile.path}: controllers.{name}: {exc}") from None
+    transport = build_transport(profile, url, **(sim_options or {})) if transport else None
     if hmi and profile.hmi is not None:
         from rtctl.hmi.server import HmiServer
 

@@ -30,7 +30,7 @@ from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from rtctl import plugins
+from rtctl.plant import build, require
 from rtctl.errors import ConfigError
 from rtctl.plant.disturbances import DisturbanceSet
 from rtctl.plant.model import rk4_step
@@ -86,8 +86,8 @@ class SimTransport(Transport):
                  link: LinkImpairment | None = None) -> None:
         io = profile.io
         super().__init__([c.name for c in io.inputs], [c.name for c in io.outputs])
-        model_class = plugins.resolve("plant", profile.plant.model, profile.path)
-        self.model = model_class(profile.plant.params)
+        require(profile, "the sim backend")
+        self.model = build(profile)
         self.max_step = profile.plant.max_step
         start = dict(profile.plant.initial or {})
         start.update(initial or {})
