@@ -238,6 +238,14 @@ def compare(profile_name: str, loop: ClosedLoop, duration: float, controller: st
 
     profile = load_profile(profile_name)
     sim = simulate(profile, controller, duration=duration, record=True)
+    if profile.settle is not None and profile.balance is None:
+        return _compare_settle(profile_name, profile, sim, loop, duration, tolerance)
+    if "pendulum_angle" not in sim.states:
+        from rtctl.errors import ConfigError
+
+        raise ConfigError(f"{profile.path}: rtctl hil test compares a pendulum's angle or the signal a settle: "
+                          f"section watches; profile {profile.name!r} has neither (add settle: {{signal: input:NAME, "
+                          f"setpoint: VALUE}})")
     names = list(sim.states)
     position_name, angle_name = names[0], "pendulum_angle"
     sim_metrics = trajectory_metrics(sim.t, np.asarray(sim.states[angle_name]),
@@ -251,22 +259,38 @@ def compare(profile_name: str, loop: ClosedLoop, duration: float, controller: st
         hil_metrics = {}
     allowed = tolerance if tolerance is not None else max(RMS_FRACTION * sim_metrics["angle_rms"], RMS_FLOOR)
     difference = abs(hil_metrics.get("angle_rms", math.inf) - sim_metrics["angle_rms"])
-    stats = loop.stats.get("stats", {})
     report.update(
         hil=hil_metrics, fault=loop.stats.get("fault"), returncode=loop.returncode,
-        angle_rms_difference=difference, tolerance=allowed,
-        timing={"cycles": stats.get("cycles"), "cycle_us": stats.get("cycle", {}),
-                "latency_us": stats.get("latency", {}), "overruns": stats.get("overruns"),
-                "io_bad_cycles": stats.get("io_bad_cycles"), "safe_cycles": stats.get("safe_cycles"),
-                "io_status": loop.stats.get("io_status", {}), "emulator_late_ticks": loop.emulator.get("late_ticks"),
-                "emulator_tick_s": loop.emulator.get("tick")},
-        emulator=loop.emulator,
+        angle_rms_difference=difference, tolerance=allowed, timing=_timing(loop), emulator=loop.emulator,
     )
     catch_difference = abs(hil_metrics.get("catch", math.nan) - sim_metrics["catch"])
     report.update(catch_difference=catch_difference, catch_tolerance=CATCH_TOLERANCE)
     report["misses"] = misses(report)
     report["ok"] = not report["misses"]
     return report
+
+
+def _compare_settle(profile_name: str, profile, sim, loop: ClosedLoop, duration: float,
+                    tolerance: float | None) -> dict[str, Any]:
+    """A set-point loop's report (:mod:`rtctl_hil.settle_compare`), with the timing rows every report has."""
+    from rtctl_hil.settle_compare import compare_settle, settle_misses
+
+    report: dict[str, Any] = {"profile": profile_name, "url": loop.url, "duration": duration, "sim_fault": sim.fault,
+                              "fault": loop.stats.get("fault"), "returncode": loop.returncode,
+                              "timing": _timing(loop), "emulator": loop.emulator}
+    report.update(compare_settle(profile, sim, loop, duration, tolerance))
+    report["misses"] = settle_misses(report)
+    report["ok"] = not report["misses"]
+    return report
+
+
+def _timing(loop: ClosedLoop) -> dict[str, Any]:
+    stats = loop.stats.get("stats", {})
+    return {"cycles": stats.get("cycles"), "cycle_us": stats.get("cycle", {}),
+            "latency_us": stats.get("latency", {}), "overruns": stats.get("overruns"),
+            "io_bad_cycles": stats.get("io_bad_cycles"), "safe_cycles": stats.get("safe_cycles"),
+            "io_status": loop.stats.get("io_status", {}), "emulator_late_ticks": loop.emulator.get("late_ticks"),
+            "emulator_tick_s": loop.emulator.get("tick")}
 
 
 def misses(report: dict[str, Any]) -> list[str]:
@@ -311,14 +335,20 @@ def run_test(args) -> dict[str, Any]:
 
 def format_report(report: dict[str, Any]) -> str:
     sim, hil, timing = report["sim"], report["hil"], report["timing"]
-    rows = [f"HIL {report['profile']} over {report['link']} ({report['url']}), {report['duration']:g} s",
-            f"{'':24}{'HIL':>12}{'simulated':>12}"]
-    for key, label in (("angle_rms", "pendulum angle RMS, rad"), ("angle_peak", "angle peak, rad"),
-                       ("angle_settled_peak", "angle peak after 2 s"), ("position_rms", "position RMS"),
-                       ("catch", "catch (swing-up) time, s")):
-        rows.append(f"{label:<24}{hil.get(key, math.nan):>12.5f}{sim[key]:>12.5f}")
+    rows = [f"HIL {report['profile']} over {report['link']} ({report['url']}), {report['duration']:g} s"]
+    if report.get("kind") == "settle":
+        from rtctl_hil.settle_compare import format_settle
+
+        rows += format_settle(report)
+    else:
+        rows.append(f"{'':24}{'HIL':>12}{'simulated':>12}")
+        for key, label in (("angle_rms", "pendulum angle RMS, rad"), ("angle_peak", "angle peak, rad"),
+                           ("angle_settled_peak", "angle peak after 2 s"), ("position_rms", "position RMS"),
+                           ("catch", "catch (swing-up) time, s")):
+            rows.append(f"{label:<24}{hil.get(key, math.nan):>12.5f}{sim[key]:>12.5f}")
+        rows.append(f"angle RMS difference {report['angle_rms_difference']:.5f} rad, "
+                    f"tolerance {report['tolerance']:.5f}")
     cycle = timing.get("cycle_us") or {}
-    rows.append(f"angle RMS difference {report['angle_rms_difference']:.5f} rad, tolerance {report['tolerance']:.5f}")
     rows.append(f"scan: {timing.get('cycles')} cycles, cycle median {cycle.get('median', math.nan):.0f} µs "
                 f"p99 {cycle.get('p99', math.nan):.0f} µs max {cycle.get('max', math.nan):.0f} µs, "
                 f"overruns {timing.get('overruns')}, bad I/O cycles {timing.get('io_bad_cycles')}, "
@@ -326,7 +356,11 @@ def format_report(report: dict[str, Any]) -> str:
     rows.append("I/O: " + "  ".join(f"{k}={v}" for k, v in timing.get("io_status", {}).items()))
     rows.append(f"emulator: tick {timing.get('emulator_tick_s')} s, late ticks {timing.get('emulator_late_ticks')}, "
                 f"faults {report['emulator'].get('faults')}")
-    if report["ok"]:
+    if report["ok"] and report.get("kind") == "settle":
+        rows.append(f"PASS: {report['signal']} settles in {report['hil']['settling_time_s']:.3g} s over the link, "
+                    f"{report['sim']['settling_time_s']:.3g} s simulated, within the tolerances; runtime ran to the "
+                    f"end (exit {report['returncode']})")
+    elif report["ok"]:
         rows.append(f"PASS: angle RMS within {report['angle_rms_difference']:.5f} rad of the simulated run "
                     f"(tolerance {report['tolerance']:.5f} rad), runtime ran to the end (exit {report['returncode']})")
     else:

@@ -120,14 +120,12 @@ class BlockDiagram(PlantModel):
         for k, (kind, _, source, gain, low, high, rate) in enumerate(self._states):
             if kind == _LAG:
                 dx[k] = (gain * values[source] - x[k]) * rate
-            elif kind == _INTEGRATOR:
-                slope = gain * values[source]
-                if not ((slope > 0.0 and x[k] >= high) or (slope < 0.0 and x[k] <= low)):
-                    dx[k] = slope
+            elif kind == _INTEGRATOR:   # its limits hold in constrain(), after each step
+                dx[k] = gain * values[source]
         return dx
 
     def constrain(self, x: list[float]) -> list[float]:
-        """Integrators stay within their limits."""
+        """Integrators stay within their limits (a step that would leave them ends on the limit)."""
         for k, (kind, _, _, _, low, high, _) in enumerate(self._states):
             if kind == _INTEGRATOR:
                 x[k] = low if x[k] < low else high if x[k] > high else x[k]

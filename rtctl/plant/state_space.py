@@ -8,8 +8,8 @@ integrated by the same RK4 as every plant, or discrete time with sample period T
 
     x[k+1] = A x[k] + B u[k]   at t = (k+1) T, held between samples;   y = C x + D u
 
-``u`` is the input held over the sample interval ending at that instant (a
-zero-order hold, as a discretised model assumes).  Every matrix is a list of
+``u[k]`` is the input sampled at ``k T`` (the one applied from that instant on),
+held to the next sample, as a sample-and-hold in front of the model does.  Every matrix is a list of
 rows; ``d`` may be left out (zeros).  Shapes are checked at load::
 
     plant:
@@ -107,6 +107,9 @@ class StateSpace(PlantModel):
         self._a, self._b, self._c, self._d = _rows(params.a), _rows(params.b), _rows(params.c), _rows(d)
         self.sample_period = params.sample_period
         self.sampled = params.sample_period is not None
+        #: u[k], latched in the first integration step after the sample instant k T
+        self._latched: list[float] | None = None
+        self._t = 0.0
         self._zero = (0.0,) * len(self.state_names)
 
     def derivatives(self, t: float, x: Sequence[float], u: Sequence[float]) -> list[float]:
@@ -115,10 +118,17 @@ class StateSpace(PlantModel):
         return [sum(v * x[j] for j, v in a) + sum(v * u[j] for j, v in b) for a, b in zip(self._a, self._b)]
 
     def after_step(self, t0: float, t1: float, x: list[float], u: Sequence[float]) -> list[float]:
-        """x[k+1] = A x[k] + B u[k] once for every sample instant k T in (t0, t1]."""
+        """x[k+1] = A x[k] + B u[k] at every sample instant (k+1) T in (t0, t1]; u[k] latched after k T."""
+        if t0 < self._t - 1e-12:   # integrated again from an earlier time: a new run
+            self._latched = None
+        self._t = t1
+        if self._latched is None:
+            self._latched = list(u)
         period = self.sample_period
         for _ in range(math.floor(t1 / period + 1e-9) - math.floor(t0 / period + 1e-9)):
-            x = [sum(v * x[j] for j, v in a) + sum(v * u[j] for j, v in b) for a, b in zip(self._a, self._b)]
+            held = self._latched
+            x = [sum(v * x[j] for j, v in a) + sum(v * held[j] for j, v in b) for a, b in zip(self._a, self._b)]
+            self._latched = list(u)
         return x
 
     def measure(self, x: Sequence[float], u: Sequence[float]) -> list[float]:
