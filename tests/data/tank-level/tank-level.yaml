@@ -31,7 +31,8 @@ io:
 controller: pi
 controllers:
   pi:
-    kind: ./tank_pi.py:TankPI
+    kind: ./pi_loop.py:PILoop
     summary: PI level control
-    params: {setpoint: 0.5 m, proportional_gain: 40, integral_time: 2 s}
+    params: {measured: level, actuator: pump, setpoint: 0.5 m, proportional_gain: 40, integral_time: 2 s,
+             low: 0 V, high: 10 V}
 settle: {signal: input:level, setpoint: 0.5 m, band: 2 %, settling_time: 8 s, overshoot: 10 %}
