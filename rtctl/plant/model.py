@@ -88,7 +88,7 @@ def rk4_step(model: PlantModel, t: float, x: list[float], u: Sequence[float], h:
     k4 = f(t + h, [xi + h * ki for xi, ki in zip(x, k3)], u)
     sixth = h / 6.0
     x = model.constrain([xi + sixth * (a + 2.0 * b + 2.0 * c + d) for xi, a, b, c, d in zip(x, k1, k2, k3, k4)])
-    return model.after_step(t, t + h, x, u) if model.sampled else x
+    return model.after_step(t, t + h, x, u) if getattr(model, "sampled", False) else x
 
 
 def integrate(model: PlantModel, t: float, x: list[float], u: Sequence[float], span: float,
