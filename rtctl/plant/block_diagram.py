@@ -169,7 +169,7 @@ class BlockDiagram(PlantModel):
 
 
 def _replay(history: deque, t: float, initial: float) -> float:
-    """The recorded signal at ``t`` (s), linearly interpolated; before the record, ``initial`` or (NaN) its first value."""
+    """The recorded signal at ``t`` (s), linearly interpolated; before it ``initial`` (NaN: its first value)."""
     if not history:
         return initial
     if t < history[0][0]:

@@ -1,11 +1,12 @@
 """Consistency checks across the fields of a loaded profile (ranges that field metadata cannot state).
 
 The loader runs these after converting every field, so a profile that loads
-has: at least one input and one output channel; scaling ranges that are not
+has: channel signals and initial states its built plant has (when it has one);
+at least one input and one output channel; scaling ranges that are not
 empty; output limits in order; every ``safe`` value inside its channel's
 limits; reconnect back-off bounds in order; an overvoltage rule whose
 continuous limit is below its peak; HMI ranges in order; ``experiments`` and
-``design`` naming modules that exist.  Each failure is one
+``design`` naming modules that exist; ``settle`` naming its channels.  Each failure is one
 line naming the key path (``error(keypath, expected, found)`` adds the file
 and line).
 """
@@ -20,6 +21,31 @@ from typing import Any
 from rtctl.profile.schema import Profile
 
 ErrorFactory = Callable[[tuple, str, Any], Exception]
+
+
+def check_plant_names(profile: Profile, error: ErrorFactory) -> None:
+    """Channel signals and initial states name what the built plant measures, takes and holds.
+
+    The names come from a built plant (:func:`rtctl.plant.build`): a generic
+    plant's follow from its ``params``.  A profile without a plant has none to check.
+    """
+    if profile.plant is None:
+        return
+    from rtctl.plant import build
+
+    model = build(profile)
+    for i, channel in enumerate(profile.io.inputs):
+        if channel.source not in model.output_names:
+            raise error(("io", "inputs", i, "signal"),
+                        f"a signal the {model.model} plant measures ({', '.join(model.output_names)})", channel.source)
+    for i, channel in enumerate(profile.io.outputs):
+        if channel.source not in model.input_names:
+            raise error(("io", "outputs", i, "signal"),
+                        f"an input of the {model.model} plant ({', '.join(model.input_names)})", channel.source)
+    for state in (profile.plant.initial or {}):
+        if state not in model.state_names:
+            raise error(("plant", "initial", state), f"a state of {model.model} ({', '.join(model.state_names)})",
+                        state)
 
 
 def _check_settle(profile: Profile, error: ErrorFactory) -> None:

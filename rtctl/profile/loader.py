@@ -22,7 +22,7 @@ import yaml
 
 from rtctl import plugins
 from rtctl.errors import ConfigError, FieldError
-from rtctl.profile.checks import check_profile
+from rtctl.profile.checks import check_plant_names, check_profile
 from rtctl.profile.schema import ControllerConfig, PlantConfig, Profile
 from rtctl.units import parse_quantity
 
@@ -454,25 +454,7 @@ def _check_cross_references(profile: Profile, converter: _Converter) -> None:
     for i, name in enumerate(names):
         if name in names[:i]:
             raise converter.error(("io",), "unique channel names", name)
-    if profile.plant is None:
-        return
-    from rtctl.plant import build
-
-    model = build(profile)
-    for i, channel in enumerate(profile.io.inputs):
-        if channel.source not in model.output_names:
-            raise converter.error(("io", "inputs", i, "signal"),
-                                  f"a signal the {model.model} plant measures ({', '.join(model.output_names)})",
-                                  channel.source)
-    for i, channel in enumerate(profile.io.outputs):
-        if channel.source not in model.input_names:
-            raise converter.error(("io", "outputs", i, "signal"),
-                                  f"an input of the {model.model} plant ({', '.join(model.input_names)})",
-                                  channel.source)
-    for state in (profile.plant.initial or {}):
-        if state not in model.state_names:
-            raise converter.error(("plant", "initial", state),
-                                  f"a state of {model.model} ({', '.join(model.state_names)})", state)
+    check_plant_names(profile, converter.error)
 
 
 def _check_watched_signals(profile: Profile, converter: _Converter) -> None:
