@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 
-from rtctl.control.zoning import wrap_angle
+from rtctl.blocks.zoning import wrap_angle
 
 
 class EnergyPump:

@@ -45,17 +45,17 @@ from dataclasses import dataclass
 from typing import Literal
 
 from rtctl.control.energy_pump import EnergyPump
-from rtctl.control.pid190 import Pid190, Pid190Words, block_words, words_from_gains, write_block_word
+from rtctl.blocks.pid190 import Pid190, Pid190Words, block_words, words_from_gains, write_block_word
 from rtctl.control.plc_flow import angle_block, bind_channels
 from rtctl.control.plc_inputs import InputRung
 from rtctl.control.program import Program
-from rtctl.control.zoning import INVERTED, PENDULUM, REGION_NAMES, Zoning, region_summary
+from rtctl.blocks.zoning import INVERTED, PENDULUM, REGION_NAMES, Zoning, region_summary
 from rtctl.errors import ConfigError
 from rtctl.image import ProcessImage
 from rtctl.profile.fields import number, option, quantity
 from rtctl.profile.schema import Profile
-from rtctl.scaling.pulse import CP1H_OUTPUT_LIMIT
-from rtctl.scaling.scl import LinearScale
+from rtctl.blocks.pulse import CP1H_OUTPUT_LIMIT
+from rtctl.blocks.scl import LinearScale
 
 #: the two PID(190) blocks of the inverted region, as named in parameters and the HMI
 LOOPS = ("angle", "cart")

@@ -5,9 +5,9 @@ One scan, step by step as the ladder program does it:
 1. **Angle word.**  The angle sensor's raw word as the PLC reads it
    (``image.raw_inputs``), read as a signed 16-bit word (F448 hex = -3000),
    checked against the sensor's valid range, and scaled to an angle by an
-   SCL-style block (:class:`~rtctl.scaling.scl.LinearScale`; by default the
+   SCL-style block (:class:`~rtctl.blocks.scl.LinearScale`; by default the
    channel's own raw <-> engineering points).
-2. **Zoning** (:class:`~rtctl.control.zoning.Zoning`): inverted region
+2. **Zoning** (:class:`~rtctl.blocks.zoning.Zoning`): inverted region
    |θ| < 45°, pendulum region otherwise, with optional hysteresis.
 3. **PV scaling** ("Full Scaling 000-FFF to 0-4095"): the angle onto the
    PID's unsigned range, -180°..180° -> 0..4095 by default, rounded and
@@ -40,16 +40,16 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
-from rtctl.control.pid190 import Pid190, Pid190Words, block_words, words_from_gains, write_block_word
+from rtctl.blocks.pid190 import Pid190, Pid190Words, block_words, words_from_gains, write_block_word
 from rtctl.control.plc_inputs import InputRung
 from rtctl.control.program import Program
-from rtctl.control.zoning import INVERTED, PENDULUM, REGION_NAMES, Zoning, region_summary
+from rtctl.blocks.zoning import INVERTED, PENDULUM, REGION_NAMES, Zoning, region_summary
 from rtctl.errors import ConfigError
 from rtctl.image import ProcessImage
 from rtctl.profile.fields import number, option, quantity
 from rtctl.profile.schema import Profile
-from rtctl.scaling.pulse import PulseScaling
-from rtctl.scaling.scl import LinearScale, require_binary
+from rtctl.blocks.pulse import PulseScaling
+from rtctl.blocks.scl import LinearScale, require_binary
 
 
 

@@ -19,7 +19,7 @@ is false).  No allocation per scan: the checked word is left in ``word``.
 from __future__ import annotations
 
 from rtctl.image import ProcessImage
-from rtctl.scaling.scl import signed_word
+from rtctl.blocks.scl import signed_word
 
 TRAVEL_LIMIT = "travel limit: cart at the end of the rail"
 ANGLE_OUT_OF_RANGE = "angle sensor out of range"

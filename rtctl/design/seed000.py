@@ -59,7 +59,7 @@ import numpy as np
 import scipy.linalg
 
 from rtctl import plugins
-from rtctl.control.pid190 import gains_from_words, words_from_gains
+from rtctl.blocks.pid190 import gains_from_words, words_from_gains
 from rtctl.control.plc_flow import INVERTED, Params as PlcParams, loop_scaling, region_words
 from rtctl.design.checks import check_placement
 from rtctl.design.lqr import closed_loop_poles, controllability_rank, lqr

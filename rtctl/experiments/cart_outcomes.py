@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from rtctl.control.program import Program
-from rtctl.control.zoning import INVERTED
+from rtctl.blocks.zoning import INVERTED
 from rtctl.experiments.result import ExperimentResult, SimOptions
 from rtctl.image import ProcessImage
 from rtctl.profile.schema import Profile

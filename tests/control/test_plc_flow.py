@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from rtctl.control import plc_flow, plc_inputs
-from rtctl.control.zoning import INVERTED, PENDULUM
+from rtctl.blocks.zoning import INVERTED, PENDULUM
 from rtctl.errors import ConfigError
 from rtctl.profile.loader import load_profile
 from rtctl.scan.runtime import build_program, new_image

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from rtctl.control.pid190 import words_from_gains
+from rtctl.blocks.pid190 import words_from_gains
 from rtctl.design import seed000
 from rtctl.design.lqr import lqr
 from rtctl.profile.loader import load_profile

@@ -3,7 +3,7 @@
 import pytest
 
 from rtctl.errors import ConfigError
-from rtctl.scaling.pulse import PulseScaling
+from rtctl.blocks.pulse import PulseScaling
 
 
 def test_inverted_region_0_to_7500_hz_around_mid_scale():

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from rtctl.control.pid190 import (NO_INTEGRAL, Pid190, Pid190Words, gains_from_words,
+from rtctl.blocks.pid190 import (NO_INTEGRAL, Pid190, Pid190Words, gains_from_words,
                                   words_from_gains)
 from rtctl.errors import ConfigError
 

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from rtctl.control.zoning import INVERTED, PENDULUM, Zoning, wrap_angle
+from rtctl.blocks.zoning import INVERTED, PENDULUM, Zoning, wrap_angle
 from rtctl.errors import ConfigError
 
 deg = math.radians

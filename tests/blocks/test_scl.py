@@ -5,7 +5,7 @@ import math
 import pytest
 
 from rtctl.errors import ConfigError
-from rtctl.scaling.scl import LinearScale, from_bcd, require_binary, signed_word, to_bcd
+from rtctl.blocks.scl import LinearScale, from_bcd, require_binary, signed_word, to_bcd
 
 
 def test_manual_example_analog_input_to_degrees():
