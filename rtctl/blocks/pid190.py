@@ -76,10 +76,15 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
+from rtctl.blocks.block import Block, Range
 from rtctl.errors import ConfigError
 from rtctl.profile.fields import number, option
 
 NO_INTEGRAL = 9999
+#: words an operator may change online, per block (``<block>.<word>`` in a program's parameters and the HMI)
+ONLINE_WORDS = ("set_value", "proportional_band", "integral_constant", "derivative_constant",
+                "sampling_period", "mv_lower_limit", "mv_upper_limit")
+_WORD = Range(0, 65535, whole=True)
 #: C+5 bits 04-15 code for the default α = 0.65
 ALPHA_DEFAULT_CODE = 0x000
 _TIME_UNIT_CODES = {"sampling-period": 1, "100ms": 9}
@@ -266,8 +271,14 @@ def _round_half_up(x: float) -> int:
 
 
 # -- the block ----------------------------------------------------------------------
-class Pid190:
+class Pid190(Block):
     """One PID(190) instance: its parameter block, work area, MV word and flags.
+
+    Its online parameters are the words of :data:`ONLINE_WORDS`, taken as the
+    instruction takes a changed block (see :meth:`write_words`); writing
+    ``mv_lower_limit`` or ``mv_upper_limit`` turns MV limit control on.  It
+    retains nothing: the instruction initialises its work area at every
+    OFF->ON edge, so its words are all that is worth keeping.
 
     Parameters
     ----------
@@ -312,6 +323,30 @@ class Pid190:
         self._load_all(self.words)
 
     # -- parameters ----------------------------------------------------------------
+    ranges = {word: _WORD for word in ONLINE_WORDS}
+
+    def parameters(self) -> dict[str, float]:
+        words = self.words
+        return {word: float(getattr(words, word)) for word in ONLINE_WORDS}
+
+    def check_parameter(self, name: str, value: float) -> float:
+        self._changed_words(name, value)
+        return float(value)
+
+    def set_parameter(self, name: str, value: float) -> None:
+        self.write_words(self._changed_words(name, value))
+
+    def _changed_words(self, name: str, value: float) -> Pid190Words:
+        """The parameter block with one online word changed, validated (ConfigError naming the word)."""
+        if name not in ONLINE_WORDS:
+            raise ConfigError(f"{self.name}: no online parameter {name!r}; it has {sorted(ONLINE_WORDS)}")
+        if not math.isfinite(value) or value != int(value):
+            raise ConfigError(f"{self.name}: {name} is a PID(190) word, expected a whole number, found {value}")
+        changes = {name: int(value)}
+        if name in ("mv_lower_limit", "mv_upper_limit"):
+            changes["mv_limit_control"] = True
+        return self.words.replace(**changes).validate(self.name)
+
     def write_words(self, words: Pid190Words) -> None:
         """Write a new parameter block; it takes effect as the instruction would (see module doc).
 
@@ -460,33 +495,3 @@ class Pid190:
     def derivative(self) -> float:
         """Derivative term, PV counts (MV contribution = Kp × this)."""
         return self._derivative
-
-
-# -- online words of named blocks (the programs' parameters and the HMI) ---------------------
-#: words an operator may change online, per block
-ONLINE_WORDS = ("set_value", "proportional_band", "integral_constant", "derivative_constant",
-                "sampling_period", "mv_lower_limit", "mv_upper_limit")
-
-
-def block_words(names: tuple[str, ...], pids: tuple[Pid190, ...]) -> dict[str, float]:
-    """``{"<block>.<word>": value}`` for the online words of named PID(190) blocks."""
-    return {f"{name}.{word}": float(getattr(pid.words, word)) for name, pid in zip(names, pids)
-            for word in ONLINE_WORDS}
-
-
-def write_block_word(kind: str, names: tuple[str, ...], pids: tuple[Pid190, ...], name: str, value: float,
-                     known: dict[str, float]) -> None:
-    """Write ``<block>.<word>`` = ``value`` as the instruction takes it; ConfigError (nothing changed) if refused.
-
-    ``known`` is every online parameter of the program, for the message.
-    """
-    block, _, word = name.partition(".")
-    if block not in names or word not in ONLINE_WORDS:
-        raise ConfigError(f"{kind}: no online parameter {name!r}; it has {sorted(known)}")
-    if value != int(value):
-        raise ConfigError(f"{kind}: {name} is a PID(190) word, expected a whole number, found {value}")
-    pid = pids[names.index(block)]
-    changes = {word: int(value)}
-    if word in ("mv_lower_limit", "mv_upper_limit"):
-        changes["mv_limit_control"] = True
-    pid.write_words(pid.words.replace(**changes))

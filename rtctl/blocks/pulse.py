@@ -23,13 +23,14 @@ from __future__ import annotations
 
 import math
 
+from rtctl.blocks.block import Block
 from rtctl.errors import ConfigError
 
 #: CP1H built-in pulse outputs: maximum frequency by output number, Hz
 CP1H_OUTPUT_LIMIT = {0: 100_000.0, 1: 100_000.0, 2: 30_000.0, 3: 30_000.0}
 
 
-class PulseScaling:
+class PulseScaling(Block):
     """One region's MV -> (pulse frequency, direction) map.
 
     Parameters

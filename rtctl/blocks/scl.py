@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 
+from rtctl.blocks.block import Block
 from rtctl.errors import ConfigError
 
 #: rounding threshold: half a count, less a hair so that an exact .5 computed in
@@ -34,7 +35,7 @@ _HALF = 0.5 + 1e-9
 BCD_RANGE = (0.0, 9999.0)
 
 
-class LinearScale:
+class LinearScale(Block):
     """Two-point linear scaling with optional rounding and clamping.
 
     Parameters
@@ -84,8 +85,8 @@ class LinearScale:
         """True when the result is plain binary (what PID(190) accepts)."""
         return not self.bcd
 
-    def __call__(self, source: float) -> float:
-        """Scale one value: linear map, then rounding, then clamping."""
+    def update(self, source: float) -> float:
+        """Scale one value: linear map, then rounding, then clamping (also ``scale(source)``)."""
         y = self.result_a + (source - self.source_a) * self.slope
         if self.rounding:
             y = float(math.floor(y + _HALF)) if y >= 0.0 else -float(math.floor(-y + _HALF))
@@ -94,6 +95,8 @@ class LinearScale:
         if y > self.high:
             return self.high
         return y
+
+    __call__ = update
 
     def word(self, source: float) -> int:
         """The result word as the PLC stores it: binary, or BCD-coded for the SCL(194) variant."""

@@ -7,7 +7,9 @@ inverted region when |θ| < boundary - h/2 and leaves it when
 |θ| > boundary + h/2 (h = 0: exactly the seed's |θ| < 45°).  The first
 reading decides the region without hysteresis.
 
-Angles are wrapped to (-π, π] first, so an unwrapped encoder works too.
+The band is a :class:`~rtctl.blocks.limits.Hysteresis` on |θ| (on below
+``boundary - h/2``, off above ``boundary + h/2``).  Angles are wrapped to
+(-π, π] first, so an unwrapped encoder works too.
 Transitions are counted (``transitions``, ``entries`` into the inverted
 region) and the time of the last one kept, for the status and statistics.
 """
@@ -16,6 +18,8 @@ from __future__ import annotations
 
 import math
 
+from rtctl.blocks.block import Block
+from rtctl.blocks.limits import Hysteresis
 from rtctl.errors import ConfigError
 
 PENDULUM = 0
@@ -35,7 +39,7 @@ def wrap_angle(theta: float) -> float:
     return theta - math.pi
 
 
-class Zoning:
+class Zoning(Block):
     """Region detector with hysteresis and transition counters.
 
     Parameters
@@ -46,7 +50,7 @@ class Zoning:
         Width of the band around the boundary, rad (0 = none).
     """
 
-    __slots__ = ("enter_below", "leave_above", "region", "transitions", "entries",
+    __slots__ = ("enter_below", "leave_above", "band", "region", "transitions", "entries",
                  "last_transition", "_started")
 
     def __init__(self, boundary: float = math.pi / 4.0, hysteresis: float = 0.0) -> None:
@@ -57,6 +61,7 @@ class Zoning:
                               "leave both thresholds inside (0, 180) deg")
         self.enter_below = boundary - 0.5 * hysteresis
         self.leave_above = boundary + 0.5 * hysteresis
+        self.band = Hysteresis(self.enter_below, self.leave_above, name="zoning")
         self.region = PENDULUM
         self.transitions = 0
         self.entries = 0
@@ -70,23 +75,23 @@ class Zoning:
         self.entries = 0
         self.last_transition = -1.0
         self._started = False
+        self.band.q = False
 
     def update(self, theta: float, t: float = 0.0) -> int:
         """Region for angle ``theta`` (rad, 0 upright) at time ``t`` (s): INVERTED or PENDULUM."""
         magnitude = abs(wrap_angle(theta))
+        band = self.band
         if not self._started:
             self._started = True
-            self.region = INVERTED if magnitude < 0.5 * (self.enter_below + self.leave_above) else PENDULUM
+            band.q = magnitude < 0.5 * (self.enter_below + self.leave_above)
+            self.region = INVERTED if band.q else PENDULUM
             return self.region
-        if self.region == PENDULUM:
-            if magnitude < self.enter_below:
-                self.region = INVERTED
-                self.transitions += 1
-                self.entries += 1
-                self.last_transition = t
-        elif magnitude > self.leave_above:
-            self.region = PENDULUM
+        region = INVERTED if band.update(magnitude) else PENDULUM
+        if region != self.region:
+            self.region = region
             self.transitions += 1
+            if region == INVERTED:
+                self.entries += 1
             self.last_transition = t
         return self.region
 

@@ -27,17 +27,28 @@ no jump (CMPF + -F), then a first-order filter of time constant
 ``rate_filter`` (the incomplete derivative a PLC programmer writes as
 ``r += (Δθ/h - r) · h / (T + h)``).
 
+Built from rtctl's blocks: the rate filter is a
+:class:`~rtctl.blocks.filters.FirstOrderLag`, the two LIMTs are
+:class:`~rtctl.blocks.limits.Limit` blocks and the speed register is a
+clamped :class:`~rtctl.blocks.calculus.Integral` of the acceleration.
 Plain floats, nothing allocated per call.
 """
 
 from __future__ import annotations
 
 import math
+from typing import ClassVar
 
+from rtctl.blocks.block import ANY, Block, Range
+from rtctl.blocks.calculus import Integral
+from rtctl.blocks.filters import FirstOrderLag
+from rtctl.blocks.limits import Limit
 from rtctl.blocks.zoning import wrap_angle
 
+_NON_NEGATIVE = Range(0.0)
 
-class EnergyPump:
+
+class EnergyPump(Block):
     """Energy swing-up as a speed register: θ, x in, cart speed command out.
 
     Parameters
@@ -58,11 +69,15 @@ class EnergyPump:
         Energy the pump aims at, rad²/s² (0 = exactly enough to reach upright).
     """
 
-    __slots__ = ("omega0_sq", "gain", "accel_limit", "speed_limit", "centring", "damping", "rate_filter", "target",
-                 "speed", "rate", "energy", "cosine", "accel", "_last", "_started")
+    __slots__ = ("name", "omega0_sq", "gain", "accel_limit", "speed_limit", "centring", "damping", "target",
+                 "rate", "energy", "cosine", "accel", "rate_lag", "push_limit", "speed_register", "_last", "_started")
+    #: the constants an operator may change online
+    ranges: ClassVar[dict[str, Range]] = {"gain": _NON_NEGATIVE, "accel_limit": _NON_NEGATIVE, "target": ANY}
 
     def __init__(self, omega0_sq: float, gain: float, accel_limit: float, speed_limit: float,
-                 centring: float, damping: float, rate_filter: float = 0.0, target: float = 0.0) -> None:
+                 centring: float, damping: float, rate_filter: float = 0.0, target: float = 0.0,
+                 name: str = "swing") -> None:
+        self.name = name
         self.omega0_sq = float(omega0_sq)
         self.target = float(target)
         self.gain = float(gain)
@@ -70,13 +85,37 @@ class EnergyPump:
         self.speed_limit = float(speed_limit)
         self.centring = float(centring)
         self.damping = float(damping)
-        self.rate_filter = float(rate_filter)
+        self.rate_lag = FirstOrderLag(rate_filter, name=f"{name} angle-rate filter")
+        self.push_limit = Limit(-self.accel_limit, self.accel_limit, name=f"{name} pump LIMT")
+        self.speed_register = Integral(1.0, low=-self.speed_limit, high=self.speed_limit,
+                                       name=f"{name} speed register")
         self.reset()
+
+    def _apply(self, name: str, value: float) -> None:
+        setattr(self, name, value)
+        if name == "accel_limit":
+            self.push_limit.minimum = -value
+            self.push_limit.maximum = value
+
+    @property
+    def rate_filter(self) -> float:
+        """Time constant of the angle-rate filter, s."""
+        return self.rate_lag.time_constant
+
+    @property
+    def speed(self) -> float:
+        """The speed register, m/s toward +x."""
+        return self.speed_register.y
+
+    @speed.setter
+    def speed(self, value: float) -> None:
+        self.speed_register.y = value
 
     def reset(self, speed: float = 0.0) -> None:
         """Forget the rate history; start the speed register at ``speed`` (m/s)."""
-        self.speed = float(speed)
+        self.speed_register.y = float(speed)
         self.rate = 0.0
+        self.rate_lag.reset(0.0)
         self.energy = -2.0 * self.omega0_sq
         self.cosine = -1.0
         self.accel = 0.0
@@ -91,9 +130,7 @@ class EnergyPump:
         else:
             raw = wrap_angle(theta - self._last) / h
         self._last = theta
-        tau = self.rate_filter
-        rate = raw if tau == 0.0 else self.rate + (raw - self.rate) * h / (tau + h)
-        self.rate = rate
+        self.rate = rate = self.rate_lag.update(raw, h)
         self.cosine = math.cos(theta)
         self.energy = 0.5 * rate * rate + self.omega0_sq * (self.cosine - 1.0)
         return rate
@@ -103,17 +140,7 @@ class EnergyPump:
         push = self.gain * (self.energy - self.target)
         if self.rate * self.cosine < 0.0:
             push = -push
-        limit = self.accel_limit
-        if push > limit:
-            push = limit
-        elif push < -limit:
-            push = -limit
-        accel = push - self.centring * position - self.damping * self.speed
-        speed = self.speed + accel * h
-        if speed > self.speed_limit:
-            speed = self.speed_limit
-        elif speed < -self.speed_limit:
-            speed = -self.speed_limit
+        register = self.speed_register
+        accel = self.push_limit.update(push) - self.centring * position - self.damping * register.y
         self.accel = accel
-        self.speed = speed
-        return speed
+        return register.update(accel, h)

@@ -45,7 +45,8 @@ from dataclasses import dataclass
 from typing import Literal
 
 from rtctl.control.energy_pump import EnergyPump
-from rtctl.blocks.pid190 import Pid190, Pid190Words, block_words, words_from_gains, write_block_word
+from rtctl.blocks.pid190 import Pid190, Pid190Words, words_from_gains
+from rtctl.blocks.program import BlockSet
 from rtctl.control.plc_flow import angle_block, bind_channels
 from rtctl.control.plc_inputs import InputRung
 from rtctl.control.program import Program
@@ -59,8 +60,6 @@ from rtctl.blocks.scl import LinearScale
 
 #: the two PID(190) blocks of the inverted region, as named in parameters and the HMI
 LOOPS = ("angle", "cart")
-#: the swing-up rungs' constants an operator may change online (EnergyPump attributes)
-SWING_WORDS = ("gain", "accel_limit", "target")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -134,7 +133,7 @@ def loop_words(loop: LoopPid, params: Params, scale: LinearScale, name: str) -> 
                             operation=loop.operation, zero_deviation_mv="50%", bits=params.bits)
 
 
-class PlcSwingBalance(Program):
+class PlcSwingBalance(BlockSet, Program):
     """Zoning + energy swing-up rungs + angle and cart PID(190) summed + pulse output."""
 
     kind = "plc-flow"
@@ -172,6 +171,8 @@ class PlcSwingBalance(Program):
         self.pump = EnergyPump(params.pendulum_frequency ** 2, s.gain, s.accel_limit, self.speed_max,
                                s.centring, s.damping, s.rate_filter, s.target)
         self.zoning = Zoning(params.boundary, params.hysteresis)
+        #: online parameters: both PID(190) blocks' words, the swing-up rungs' gain, accel_limit, target
+        self.named_blocks = {**dict(zip(LOOPS, self.pids)), "swing": self.pump}
         self.forward_bit = float(params.positive_direction_bit)
         self.reverse_bit = 1.0 - self.forward_bit
         self._reset_state()
@@ -210,7 +211,7 @@ class PlcSwingBalance(Program):
         if fault is not None:
             return self._stop(image, fault)
         position = image.inputs[self.position_index]
-        angle = self.angle_scale(rung.word)
+        angle = self.angle_scale.update(rung.word)
         # rung 2: angle rate, zoning
         pump = self.pump
         pump.observe(angle, dt)
@@ -229,10 +230,10 @@ class PlcSwingBalance(Program):
             # rung 3b: cart PID(190), angle PID(190) (bumpless edge), sum rung
             if self.region == PENDULUM:
                 pump.update(position, dt)  # the speed the swing-up would command now
-            cart_mv = cart_pid.execute(True, self.cart_pv(position), dt)
+            cart_mv = cart_pid.execute(True, self.cart_pv.update(position), dt)
             if not angle_pid.active:
                 angle_pid.track(self.centre + pump.speed / self.speed_per_count - (cart_mv - self.centre))
-            angle_mv = angle_pid.execute(True, self.angle_pv(angle), dt)
+            angle_mv = angle_pid.execute(True, self.angle_pv.update(angle), dt)
             mv = angle_mv + cart_mv - self.centre
             if mv > self.full:
                 mv = self.full
@@ -277,23 +278,7 @@ class PlcSwingBalance(Program):
         self.trace[1] = 0.0
         return reason
 
-    # -- operator access ------------------------------------------------------------
-    def parameters(self) -> dict[str, float]:
-        values = block_words(LOOPS, self.pids)
-        for word in SWING_WORDS:
-            values[f"swing.{word}"] = float(getattr(self.pump, word))
-        return values
-
-    def set_parameter(self, name: str, value: float) -> None:
-        loop, _, word = name.partition(".")
-        if loop == "swing" and word in SWING_WORDS:
-            if not (math.isfinite(value) and (value >= 0.0 or word == "target")):
-                raise ConfigError(f"plc-flow: {name} must be finite{' and >= 0' if word != 'target' else ''}, "
-                                  f"found {value}")
-            setattr(self.pump, word, float(value))
-            return
-        write_block_word("plc-flow", LOOPS, self.pids, name, value, self.parameters())
-
+    # -- operator access (parameters, set_parameter: BlockSet) ----------------------------
     def status(self) -> dict[str, float | str]:
         return {
             "region": REGION_NAMES[self.region] if self.region >= 0 else "-",

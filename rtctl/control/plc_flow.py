@@ -40,7 +40,8 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
-from rtctl.blocks.pid190 import Pid190, Pid190Words, block_words, words_from_gains, write_block_word
+from rtctl.blocks.pid190 import Pid190, Pid190Words, words_from_gains
+from rtctl.blocks.program import BlockSet
 from rtctl.control.plc_inputs import InputRung
 from rtctl.control.program import Program
 from rtctl.blocks.zoning import INVERTED, PENDULUM, REGION_NAMES, Zoning, region_summary
@@ -155,7 +156,7 @@ def loop_scaling(params: Params, profile: Profile | None = None) -> LoopScaling:
     return LoopScaling(pv_counts_per_rad=full / span, hz_per_mv_count=per_count, metres_per_pulse=metres)
 
 
-class PlcFlow(Program):
+class PlcFlow(BlockSet, Program):
     """Seed 000's zoning + PID(190) + pulse-output program."""
 
     kind = "plc-flow-fig5"
@@ -183,6 +184,8 @@ class PlcFlow(Program):
                    bumpless=params.bumpless, derivative_filter=params.derivative_filter,
                    name="plc-flow inverted region PID(190)"),
         )
+        #: online parameters: each region's PID(190) words (``inverted.proportional_band`` ...)
+        self.named_blocks = dict(zip(REGION_NAMES, self.pids))
         self.pulses = tuple(
             PulseScaling(full, r.frequency[0], r.frequency[1], output=params.pulse_output, reverse=reverse,
                          name=f"plc-flow {name} region pulse output")
@@ -221,10 +224,10 @@ class PlcFlow(Program):
         fault = rung.check(image, self.frequency if self.direction == self.positive_bit else -self.frequency)
         if fault is not None:
             return self._stop(image, fault)
-        angle = self.angle_scale(rung.word)
+        angle = self.angle_scale.update(rung.word)
         region = self.zoning.update(angle, t)
         self.region_time[region] += dt
-        pv = self.pv_scale(angle)
+        pv = self.pv_scale.update(angle)
         pids = self.pids
         if region != self.region and self.region >= 0 and self.params.bumpless:
             pids[region].track(self.pulses[region].mv_for(self.frequency, self.direction))
@@ -262,13 +265,7 @@ class PlcFlow(Program):
         self.trace[3] = 0.0
         return reason
 
-    # -- operator access ------------------------------------------------------------
-    def parameters(self) -> dict[str, float]:
-        return block_words(REGION_NAMES, self.pids)
-
-    def set_parameter(self, name: str, value: float) -> None:
-        write_block_word("plc-flow-fig5", REGION_NAMES, self.pids, name, value, self.parameters())
-
+    # -- operator access (parameters, set_parameter: BlockSet) ----------------------------
     def status(self) -> dict[str, float | str]:
         pid = self.pids[self.region] if self.region >= 0 else self.pids[PENDULUM]
         return {

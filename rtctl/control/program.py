@@ -71,6 +71,22 @@ class Program(abc.ABC):
 
         raise ConfigError(f"{self.kind}: no online parameter {name!r}; it has {sorted(self.parameters())}")
 
+    def retained_state(self) -> dict[str, float]:
+        """State worth keeping across a restart (a counter's CV, a PID's integral), by name; read at a cycle boundary."""
+        return {}
+
+    def restore_state(self, values: dict[str, float]) -> None:
+        """Put back what :meth:`retained_state` returned, before ``start``.
+
+        Raises ConfigError (before anything changes) for an unknown name or a
+        value the block refuses; this program keeps no state, so any name is unknown.
+        """
+        from rtctl.errors import ConfigError
+
+        if values:
+            raise ConfigError(f"{self.kind}: no retained state {', '.join(map(repr, sorted(values)))}; "
+                              f"it keeps {sorted(self.retained_state())}")
+
     def status(self) -> dict[str, float | str]:
         """Key signals for the live status (read off the scan thread; may allocate)."""
         return {}

@@ -1,0 +1,154 @@
+"""IEC 61131-3 counters CTU, CTD and CTUD (CX-Programmer's CNT is a CTD, CNTR a CTUD).
+
+The count inputs CU and CD count on their rising edge (declared ``R_EDGE`` in
+the standard, memory starting false, so an input already on at the first
+scan counts once).  IEC 61131-3 table 45, for an INT counter (limits
+``cv_min`` .. ``cv_max`` = -32768 .. 32767 unless given)::
+
+    CTU:   IF R THEN CV := 0 ELSIF CU↑ AND CV < PVmax THEN CV := CV + 1;   Q := CV >= PV
+    CTD:   IF LD THEN CV := PV ELSIF CD↑ AND CV > PVmin THEN CV := CV - 1; Q := CV <= 0
+    CTUD:  IF R THEN CV := 0 ELSIF LD THEN CV := PV
+           ELSIF NOT (CU↑ AND CD↑) THEN
+               IF CU↑ AND CV < PVmax THEN CV := CV + 1
+               ELSIF CD↑ AND CV > PVmin THEN CV := CV - 1
+           QU := CV >= PV;  QD := CV <= 0
+
+PV is the online parameter :attr:`preset_value` (a whole number in the
+counter's range); CV (:attr:`cv`) is the retained state, as a PLC keeps a
+counter's present value over a power cycle.  Outputs are attributes (``q``,
+``qu``, ``qd``, ``cv``); ``update`` returns Q (CTUD: QU).
+"""
+
+from __future__ import annotations
+
+from rtctl.blocks.block import Block, Range
+from rtctl.errors import ConfigError
+
+#: the standard's INT counter range
+INT_MIN, INT_MAX = -32768, 32767
+
+
+class _Counter(Block):
+    __slots__ = ("name", "preset_value", "cv", "cv_min", "cv_max", "ranges", "retained_ranges", "_cu", "_cd")
+
+    def __init__(self, preset_value: int, *, cv_min: int = INT_MIN, cv_max: int = INT_MAX, name: str = "") -> None:
+        self.name = name or type(self).__name__
+        if not cv_min < 0 < cv_max or cv_min != int(cv_min) or cv_max != int(cv_max):
+            raise ConfigError(f"{self.name}: counter range expected whole numbers cv_min < 0 < cv_max, "
+                              f"found {cv_min}..{cv_max}")
+        self.cv_min, self.cv_max = int(cv_min), int(cv_max)
+        span = Range(self.cv_min, self.cv_max, whole=True)
+        self.ranges = {"preset_value": span}
+        self.retained_ranges = {"cv": span}
+        self.preset_value = int(span.check(self.name, "preset_value", preset_value))
+        self.cv = 0
+        self._cu = False
+        self._cd = False
+
+    def _apply(self, name: str, value: float) -> None:
+        self.preset_value = int(value)
+
+    def _restore(self, values) -> None:
+        if "cv" in values:
+            self.cv = int(values["cv"])
+
+
+class CTU(_Counter):
+    """Up counter: ``q = ctu.update(cu, r)``.
+
+    Parameters
+    ----------
+    preset_value
+        PV, counts.
+    cv_min, cv_max
+        The counter's range (INT: -32768..32767).
+    name
+        Used in messages.
+    """
+
+    __slots__ = ("q",)
+
+    def __init__(self, preset_value: int, **kwargs) -> None:
+        super().__init__(preset_value, **kwargs)
+        self.q = False
+
+    def update(self, cu: bool, r: bool = False) -> bool:
+        """One scan with count input CU and reset R; returns Q (CV >= PV)."""
+        if r:
+            self.cv = 0
+        elif cu and not self._cu and self.cv < self.cv_max:
+            self.cv += 1
+        self._cu = cu
+        self.q = q = self.cv >= self.preset_value
+        return q
+
+
+class CTD(_Counter):
+    """Down counter: ``q = ctd.update(cd, ld)``.
+
+    Parameters
+    ----------
+    preset_value
+        PV, counts (loaded into CV by LD).
+    cv_min, cv_max
+        The counter's range (INT: -32768..32767).
+    name
+        Used in messages.
+    """
+
+    __slots__ = ("q",)
+
+    def __init__(self, preset_value: int, **kwargs) -> None:
+        super().__init__(preset_value, **kwargs)
+        self.q = True
+
+    def update(self, cd: bool, ld: bool = False) -> bool:
+        """One scan with count input CD and load LD; returns Q (CV <= 0)."""
+        if ld:
+            self.cv = self.preset_value
+        elif cd and not self._cd and self.cv > self.cv_min:
+            self.cv -= 1
+        self._cd = cd
+        self.q = q = self.cv <= 0
+        return q
+
+
+class CTUD(_Counter):
+    """Up-down counter: ``qu = ctud.update(cu, cd, r, ld)``.
+
+    Parameters
+    ----------
+    preset_value
+        PV, counts.
+    cv_min, cv_max
+        The counter's range (INT: -32768..32767).
+    name
+        Used in messages.
+    """
+
+    __slots__ = ("qu", "qd")
+
+    def __init__(self, preset_value: int, **kwargs) -> None:
+        super().__init__(preset_value, **kwargs)
+        self.qu = self.preset_value <= 0
+        self.qd = True
+
+    def update(self, cu: bool, cd: bool, r: bool = False, ld: bool = False) -> bool:
+        """One scan with inputs CU, CD, R, LD; returns QU (CV >= PV), QD (CV <= 0) in :attr:`qd`."""
+        up = cu and not self._cu
+        down = cd and not self._cd
+        if r:
+            self.cv = 0
+        elif ld:
+            self.cv = self.preset_value
+        elif up:
+            if not down and self.cv < self.cv_max:
+                self.cv += 1
+        elif down and self.cv > self.cv_min:
+            self.cv -= 1
+        self._cu = cu
+        self._cd = cd
+        cv = self.cv
+        self.qu = qu = cv >= self.preset_value
+        self.qd = cv <= 0
+        return qu
