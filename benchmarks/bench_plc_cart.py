@@ -9,6 +9,12 @@ what the swing-up rungs and the second PID(190) cost.  The travel limit is
 off in both (the recorded positions move no cart).
 
     python -m benchmarks.bench_plc_cart [--rounds 5]
+    python -m benchmarks.bench_plc_cart --against DIR [--rounds 5]
+
+``--against DIR`` times the default flow of this tree beside the same flow of
+another checkout (``git -C /work/main archive REV | tar -x -C DIR``): one
+process per tree and round, alternating, on the same recorded inputs, and
+reports both medians and their ratio.
 
 Budget: the 10 ms scan; a PLC-style program step should stay within ~10 µs median.
 """
@@ -16,9 +22,15 @@ Budget: the 10 ms scan; a PLC-style program step should stay within ~10 µs medi
 from __future__ import annotations
 
 import argparse
+import json
 import math
+import os
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 from rtctl.experiments.cart_outcomes import HANGING
 from rtctl.profile.loader import load_profile
@@ -60,6 +72,59 @@ def time_scans(program, image, inputs, dt) -> list[int]:
     return out
 
 
+#: what one process of one tree runs: build the default flow, a warm-up pass, then a timed pass; prints ns per scan
+_WORKER = """
+import json, math, sys, time
+from rtctl.profile.loader import load_profile
+from rtctl.scan.runtime import build_program, new_image
+profile = load_profile("cp1h-cart")
+inputs = json.load(open(sys.argv[1]))
+program = build_program(profile, "plc-flow")
+image = new_image(profile)
+program.bind(image)
+program.travel_limit = math.inf
+raw, values, dt = image.raw_inputs, image.inputs, profile.scan.period
+angle, position, scan, clock = program.angle_index, program.position_index, program.scan, time.perf_counter_ns
+out = []
+for timed in (False, True):
+    program.start(0.0)
+    t = 0.0
+    for word, x in inputs:
+        raw[angle] = word
+        values[position] = x
+        t0 = clock()
+        scan(t, dt, image)
+        if timed:
+            out.append(clock() - t0)
+        t += dt
+assert program.fault is None, program.fault
+print(json.dumps(out))
+"""
+
+
+def against(profile, other: Path, rounds: int) -> None:
+    """The default flow of this tree and of ``other``, one process per tree and round, alternating."""
+    here = Path(__file__).resolve().parents[1]
+    trees = {"previous tree": other.resolve(), "this tree": here}
+    times: dict[str, list[int]] = {name: [] for name in trees}
+    with tempfile.TemporaryDirectory() as folder:
+        recorded = Path(folder) / "inputs.json"
+        recorded.write_text(json.dumps(recorded_inputs(profile)))
+        for _ in range(rounds):
+            for name, tree in trees.items():
+                env = {**os.environ, "PYTHONPATH": str(tree)}
+                result = subprocess.run([sys.executable, "-c", _WORKER, str(recorded)], cwd=tree, env=env,
+                                        capture_output=True, text=True, check=True)
+                times[name] += json.loads(result.stdout)
+    print(f"cp1h-cart default flow (plc-flow) per scan, {rounds} alternating rounds per tree "
+          f"(measured under the shared machine's load)")
+    print(f"{'tree':<34}{'median µs':>10}{'p99 µs':>9}{'max µs':>9}")
+    rows = {name: figures(ns) for name, ns in times.items()}
+    for name, (median, p99, worst) in rows.items():
+        print(f"{name:<34}{median:>10.2f}{p99:>9.2f}{worst:>9.1f}   {trees[name]}")
+    print(f"this / previous tree, median: {rows['this tree'][0] / rows['previous tree'][0]:.3f}x")
+
+
 def figures(ns: list[int]) -> tuple[float, float, float]:
     ns = sorted(ns)
     return statistics.median(ns) / 1e3, ns[min(len(ns) - 1, int(0.99 * len(ns)))] / 1e3, ns[-1] / 1e3
@@ -68,8 +133,12 @@ def figures(ns: list[int]) -> tuple[float, float, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=5)
+    parser.add_argument("--against", type=Path, help="another checkout whose default flow to time beside this one")
     args = parser.parse_args()
     profile = load_profile("cp1h-cart")
+    if args.against is not None:
+        against(profile, args.against, args.rounds)
+        return
     inputs = recorded_inputs(profile)
     dt = profile.scan.period
     programs = {name: prepared(profile, name) for name in ("plc-flow", "plc-flow-seed")}
