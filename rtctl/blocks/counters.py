@@ -47,10 +47,15 @@ class _Counter(Block):
 
     def _apply(self, name: str, value: float) -> None:
         self.preset_value = int(value)
+        self._outputs()
 
     def _restore(self, values) -> None:
         if "cv" in values:
             self.cv = int(values["cv"])
+            self._outputs()
+
+    def _outputs(self) -> None:
+        """Set the outputs from CV and PV (they change only with one of them)."""
 
 
 class CTU(_Counter):
@@ -70,17 +75,25 @@ class CTU(_Counter):
 
     def __init__(self, preset_value: int, **kwargs) -> None:
         super().__init__(preset_value, **kwargs)
-        self.q = False
+        self.q = self.preset_value <= 0
 
     def update(self, cu: bool, r: bool = False) -> bool:
         """One scan with count input CU and reset R; returns Q (CV >= PV)."""
-        if r:
+        if cu:
+            if not self._cu:
+                self._cu = True
+                if not r and self.cv < self.cv_max:
+                    self.cv += 1
+                    self.q = self.cv >= self.preset_value
+        elif self._cu:
+            self._cu = False
+        if r and self.cv:
             self.cv = 0
-        elif cu and not self._cu and self.cv < self.cv_max:
-            self.cv += 1
-        self._cu = cu
-        self.q = q = self.cv >= self.preset_value
-        return q
+            self.q = self.preset_value <= 0
+        return self.q
+
+    def _outputs(self) -> None:
+        self.q = self.cv >= self.preset_value
 
 
 class CTD(_Counter):
@@ -104,13 +117,21 @@ class CTD(_Counter):
 
     def update(self, cd: bool, ld: bool = False) -> bool:
         """One scan with count input CD and load LD; returns Q (CV <= 0)."""
+        if cd:
+            if not self._cd:
+                self._cd = True
+                if not ld and self.cv > self.cv_min:
+                    self.cv -= 1
+                    self.q = self.cv <= 0
+        elif self._cd:
+            self._cd = False
         if ld:
             self.cv = self.preset_value
-        elif cd and not self._cd and self.cv > self.cv_min:
-            self.cv -= 1
-        self._cd = cd
-        self.q = q = self.cv <= 0
-        return q
+            self.q = self.cv <= 0
+        return self.q
+
+    def _outputs(self) -> None:
+        self.q = self.cv <= 0
 
 
 class CTUD(_Counter):
@@ -126,17 +147,24 @@ class CTUD(_Counter):
         Used in messages.
     """
 
-    __slots__ = ("qu", "qd")
-
-    def __init__(self, preset_value: int, **kwargs) -> None:
-        super().__init__(preset_value, **kwargs)
-        self.qu = self.preset_value <= 0
-        self.qd = True
+    __slots__ = ()
 
     def update(self, cu: bool, cd: bool, r: bool = False, ld: bool = False) -> bool:
-        """One scan with inputs CU, CD, R, LD; returns QU (CV >= PV), QD (CV <= 0) in :attr:`qd`."""
-        up = cu and not self._cu
-        down = cd and not self._cd
+        """One scan with inputs CU, CD, R, LD; returns QU (CV >= PV); QD (CV <= 0) is :attr:`qd`."""
+        if cu:
+            if self._cu:
+                up = False
+            else:
+                self._cu = up = True
+        else:
+            up = self._cu = False
+        if cd:
+            if self._cd:
+                down = False
+            else:
+                self._cd = down = True
+        else:
+            down = self._cd = False
         if r:
             self.cv = 0
         elif ld:
@@ -146,9 +174,14 @@ class CTUD(_Counter):
                 self.cv += 1
         elif down and self.cv > self.cv_min:
             self.cv -= 1
-        self._cu = cu
-        self._cd = cd
-        cv = self.cv
-        self.qu = qu = cv >= self.preset_value
-        self.qd = cv <= 0
-        return qu
+        return self.cv >= self.preset_value
+
+    @property
+    def qu(self) -> bool:
+        """QU: CV >= PV."""
+        return self.cv >= self.preset_value
+
+    @property
+    def qd(self) -> bool:
+        """QD: CV <= 0."""
+        return self.cv <= 0

@@ -113,7 +113,8 @@ class Pid(Block):
                  "integral_gain", "derivative_gain", "derivative_filter", "filter_time", "setpoint_weight",
                  "derivative_weight", "output_low", "output_high", "anti_windup", "tracking_time", "action",
                  "auto", "manual_output", "output", "p", "integral", "d", "saturated",
-                 "_kp", "_ki", "_kd", "_tf", "_sign", "_windup", "_was_auto", "_started", "_last", "_r", "_y")
+                 "_kp", "_ki", "_kd", "_tf", "_sign", "_windup", "_was_auto", "_started", "_last", "_r", "_y",
+                 "_p_gain", "_p_weight", "_i_gain", "_d_weight", "_per_tracking_time")
     retained_ranges: ClassVar[dict[str, Range]] = {"integral": ANY, "auto": SWITCH, "manual_output": ANY}
 
     def __init__(self, *, form: Literal["isa", "parallel"] = "isa", gain: float = 1.0,
@@ -181,6 +182,14 @@ class Pid(Block):
         else:
             self._kp, self._ki, self._kd = self.proportional_gain, self.integral_gain, self.derivative_gain
             self._tf = self.filter_time
+        # the scan's coefficients, action folded in: P = p_gain·(b r - y), I step = i_gain·(r - y)·h,
+        # D input = d_weight·r - s·y
+        s = self._sign
+        self._p_gain = s * self._kp
+        self._p_weight = self.setpoint_weight
+        self._i_gain = s * self._ki
+        self._d_weight = s * self.derivative_weight
+        self._per_tracking_time = 1.0 / self.tracking_time if self._windup == _BACK_CALCULATION else 0.0
 
     def _check_limits(self, low: float, high: float, manual: float) -> None:
         if not low <= high:
@@ -215,7 +224,7 @@ class Pid(Block):
             self.integral += p_before - self._proportional(self._r, self._y)  # takes up the change of P
 
     def _proportional(self, r: float, y: float) -> float:
-        return self._sign * self._kp * (self.setpoint_weight * r - y)
+        return self._p_gain * (self._p_weight * r - y)
 
     def set_auto(self, auto: bool) -> None:
         """Auto (True) or manual (False); bumpless both ways (see the module doc)."""
@@ -243,47 +252,62 @@ class Pid(Block):
     def update(self, setpoint: float, measurement: float, dt: float, feedforward: float = 0.0) -> float:
         """One scan: setpoint r and measurement y (same unit), ``dt`` s since the last scan, feed-forward
         in output units; returns the output u."""
-        s = self._sign
-        r = setpoint
         y = measurement
-        p = s * self._kp * (self.setpoint_weight * r - y)
-        ed = s * (self.derivative_weight * r - y)
-        d = self.d
+        error = setpoint - y
+        if error != error:  # a NaN input: NaN out, the state as it was
+            self.output = error
+            return error
+        p = self._p_gain * (self._p_weight * setpoint - y)
+        ed = self._d_weight * setpoint - self._sign * y
         if self._started:
-            tf = self._tf
-            if dt > 0.0 and ed == ed:
-                d = (tf * d + self._kd * (ed - self._last)) / (tf + dt)
+            d = self.d
+            if dt > 0.0 and self._kd != 0.0:
+                tf = self._tf
+                self.d = d = (tf * d + self._kd * (ed - self._last)) / (tf + dt)
         else:
             self._started = True
-        if ed == ed:
-            self._last = ed
-            self.d = d
-        self._r = r
+            d = self.d
+        self._last = ed
+        self._r = setpoint
         self._y = y
-        low = self.output_low
         high = self.output_high
+        low = self.output_low
         if self.auto:
             if not self._was_auto:
                 self._was_auto = True
                 self.integral = self.output - p - d - feedforward
             v = p + self.integral + d + feedforward
-            u = high if v > high else low if v < low else v
-            step = s * self._ki * (r - y) * dt
-            if step == step:
-                windup = self._windup
-                if windup == _CLAMPING:
-                    if not ((v > high and step > 0.0) or (v < low and step < 0.0)):
-                        self.integral += step
-                elif windup == _BACK_CALCULATION:
-                    self.integral += step + (u - v) * dt / self.tracking_time
-                else:
+            if v > high:
+                u = high
+                saturated = 1
+            elif v < low:
+                u = low
+                saturated = -1
+            else:
+                u = v
+                saturated = 0
+            step = self._i_gain * error * dt
+            windup = self._windup
+            if windup == _CLAMPING:
+                if saturated == 0 or (step > 0.0) != (saturated > 0):
                     self.integral += step
-            self.manual_output = u if u == u else self.manual_output
+            elif windup == _BACK_CALCULATION:
+                self.integral += step + (u - v) * dt * self._per_tracking_time
+            else:
+                self.integral += step
+            self.manual_output = u
         else:
             self._was_auto = False
-            v = self.manual_output
-            u = high if v > high else low if v < low else v
-        self.saturated = 1 if v > high else -1 if v < low else 0
+            u = self.manual_output
+            if u > high:
+                u = high
+                saturated = 1
+            elif u < low:
+                u = low
+                saturated = -1
+            else:
+                saturated = 0
+        self.saturated = saturated
         self.p = p
         self.output = u
         return u

@@ -75,22 +75,27 @@ class TON(_Timer):
     def update(self, in_: bool, t: float) -> bool:
         """One scan: input IN and scan time ``t`` (s); returns Q."""
         if in_:
+            if self.q:
+                return True
             if not self._in:
                 self._in = True
                 self._start = t
             et = t - self._start
-            pt = self.preset_time
-            if et >= pt - TIME_TOLERANCE:
-                self.et = pt
+            if et >= self.preset_time - TIME_TOLERANCE:
+                self.et = self.preset_time
                 self.q = True
-            else:
-                self.et = et
-                self.q = False
-        else:
+                return True
+            self.et = et
+            return False
+        if self._in:
             self._in = False
             self.et = 0.0
             self.q = False
-        return self.q
+        return False
+
+    def _apply(self, name: str, value: float) -> None:
+        self.preset_time = value
+        self.q = False  # re-timed from the same start at the next scan: a longer PT may turn Q off again
 
 
 class TOF(_Timer):
@@ -109,23 +114,23 @@ class TOF(_Timer):
     def update(self, in_: bool, t: float) -> bool:
         """One scan: input IN and scan time ``t`` (s); returns Q."""
         if in_:
-            self._in = True
-            self.et = 0.0
-            self.q = True
-        elif self.q:
+            if not self._in:
+                self._in = True
+                self.et = 0.0
+                self.q = True
+            return True
+        if self.q:
             if self._in:
                 self._in = False
                 self._start = t
             et = t - self._start
-            pt = self.preset_time
-            if et >= pt - TIME_TOLERANCE:
-                self.et = pt
+            if et >= self.preset_time - TIME_TOLERANCE:
+                self.et = self.preset_time
                 self.q = False
-            else:
-                self.et = et
-        else:
-            self._in = False
-        return self.q
+                return False
+            self.et = et
+            return True
+        return False
 
 
 class TP(_Timer):

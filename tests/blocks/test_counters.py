@@ -65,3 +65,17 @@ def test_pv_is_online_and_cv_retained_both_checked():
     assert fresh.cv == 7
     with pytest.raises(ConfigError, match="cv_min < 0 < cv_max"):
         CTU(1, cv_min=0)
+
+
+def test_outputs_follow_an_online_preset_and_a_restored_value_at_once():
+    up = CTU(0)
+    assert up.q is True  # CV = 0 >= PV = 0 before any count
+    up.set_parameter("preset_value", 2)
+    assert up.q is False
+    up.restore({"cv": 2})
+    assert up.q is True
+    both = CTUD(3)
+    both.restore({"cv": 3})
+    assert (both.qu, both.qd) == (True, False)
+    both.set_parameter("preset_value", 5)
+    assert both.qu is False

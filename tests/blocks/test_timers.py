@@ -80,3 +80,11 @@ def test_preset_time_is_an_online_parameter_refusing_a_negative_or_nan_time():
     with pytest.raises(ConfigError, match="preset_time"):
         TP(-0.1)
     assert timer.retained() == {}
+
+
+def test_a_longer_preset_set_online_while_on_retimes_from_the_same_start():
+    timer = TON(0.02)
+    qs = [timer.update(True, k * 0.01) for k in range(3)]
+    assert qs == [False, False, True]
+    timer.set_parameter("preset_time", 0.05)
+    assert [timer.update(True, k * 0.01) for k in range(3, 7)] == [False, False, True, True]
