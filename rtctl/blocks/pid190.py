@@ -66,7 +66,11 @@ Undocumented parts: what rtctl chose
   :meth:`Pid190.track`).
 * The MV word is rounded half up to an integer, as the instruction writes it.
 
-Plain floats and preallocated slots: ``execute`` allocates nothing.
+Built from rtctl's blocks: the set-value filter is a
+:class:`~rtctl.blocks.filters.FirstOrderLag` of time constant Ti, the
+derivative a :class:`~rtctl.blocks.calculus.Derivative` of gain -s·Td and
+filter time ``derivative_filter``·Td.  Plain floats and preallocated slots:
+``execute`` allocates nothing.
 """
 
 from __future__ import annotations
@@ -77,6 +81,8 @@ from dataclasses import dataclass
 from typing import Literal
 
 from rtctl.blocks.block import Block, Range
+from rtctl.blocks.calculus import Derivative
+from rtctl.blocks.filters import FirstOrderLag
 from rtctl.errors import ConfigError
 from rtctl.profile.fields import number, option
 
@@ -296,7 +302,7 @@ class Pid190(Block):
     __slots__ = ("name", "bumpless", "derivative_filter", "words", "mv", "mv_above", "mv_below",
                  "sampling_error", "executed", "executions", "_on", "_pending", "_sv", "_kp", "_ti",
                  "_td", "_tau", "_sign", "_weight", "_mv0", "_low", "_high", "_full", "_const_change",
-                 "_integral", "_derivative", "_pv_prev", "_sv_lag", "_acc", "_since")
+                 "_integral", "_pv_rate", "_sv_filter", "_acc", "_since")
 
     def __init__(self, words: Pid190Words, *, bumpless: bool = False, derivative_filter: float = 0.0,
                  name: str = "PID(190)") -> None:
@@ -315,9 +321,10 @@ class Pid190(Block):
         self._on = False
         self._pending = False
         self._integral = 0.0
-        self._derivative = 0.0
-        self._pv_prev = 0.0
-        self._sv_lag = 0.0
+        #: the derivative on PV, -s·Td·dPV/dt through a lag of derivative_filter·Td (Td, filter set at each load)
+        self._pv_rate = Derivative(0.0, 0.0, name=f"{name} derivative")
+        #: the 2-PID set-value filter's lag, time constant Ti
+        self._sv_filter = FirstOrderLag(0.0, name=f"{name} set-value filter")
         self._acc = 0.0
         self._since = 0.0
         self._load_all(self.words)
@@ -378,6 +385,9 @@ class Pid190(Block):
         if constants:
             kp, ti, td = gains_from_words(w)
             self._kp, self._ti, self._td = kp, ti, td
+            self._sv_filter.time_constant = 0.0 if ti == math.inf else ti
+            self._pv_rate.gain = -self._sign * td
+            self._pv_rate.filter_time = self.derivative_filter * td
 
     # -- the scan ---------------------------------------------------------------------
     def execute(self, on: bool, pv: float, dt: float) -> float:
@@ -428,9 +438,9 @@ class Pid190(Block):
         self._load_all(self.words)
         self._acc = 0.0
         self._since = 0.0
-        self._pv_prev = pv
-        self._sv_lag = self._sv
-        self._derivative = 0.0
+        self._pv_rate.reset()
+        self._pv_rate.update(pv, 0.0)  # the first sample: no rate yet
+        self._sv_filter.reset(self._sv)
         self.sampling_error = False
         if self.bumpless:
             error = self._sign * (self._sv - pv)
@@ -444,21 +454,15 @@ class Pid190(Block):
         sv = self._sv
         ti = self._ti
         if ti != math.inf:
-            if h > 0.0:
-                self._sv_lag += (sv - self._sv_lag) * h / (ti + h)
-            target = self._weight * sv + (1.0 - self._weight) * self._sv_lag
+            lag = self._sv_filter.update(sv, h) if h > 0.0 else self._sv_filter.y
+            target = self._weight * sv + (1.0 - self._weight) * lag
         else:
             target = sv
         error = sign * (target - pv)
-        td = self._td
-        if td > 0.0 and h > 0.0:
-            raw = -sign * td * (pv - self._pv_prev) / h
-            lag = self.derivative_filter * td
-            self._derivative = raw if lag == 0.0 else (lag * self._derivative + h * raw) / (lag + h)
-        self._pv_prev = pv
+        derivative = self._pv_rate.update(pv, h)
         step = error * h / ti if (ti != math.inf and h > 0.0) else 0.0
         kp = self._kp
-        u = self._mv0 + kp * (error + self._integral + step + self._derivative)
+        u = self._mv0 + kp * (error + self._integral + step + derivative)
         above = u > self._high
         below = u < self._low
         if (above and step > 0.0) or (below and step < 0.0):
@@ -494,4 +498,4 @@ class Pid190(Block):
     @property
     def derivative(self) -> float:
         """Derivative term, PV counts (MV contribution = Kp × this)."""
-        return self._derivative
+        return self._pv_rate.y

@@ -46,6 +46,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, Literal
 
+from rtctl.blocks.limits import Limit
 from rtctl.control.estimators import SteadyStateVelocityEstimator
 from rtctl.control.fractional import FractionalOperator, OperatorSpec
 from rtctl.control.program import Program
@@ -202,7 +203,9 @@ class SeedBalancer(Program):
         self._arm_rate = params.arm_order_rate
         self._pendulum_rate = params.pendulum_order_rate
         self._dead_band = params.rate_dead_band
-        self._limit = params.voltage_limit
+        #: the output's saturation ±voltage_limit (online), and the swing-up's ±swing_voltage
+        self._voltage = Limit(-params.voltage_limit, params.voltage_limit, name=f"{kind} voltage limit")
+        self._swing_voltage = Limit(-params.swing_voltage, params.swing_voltage, name="swing-up voltage limit")
         self._ia = self._ip = self._iv = 0
         self._period = period
         self._late = 1.5 * period
@@ -298,15 +301,13 @@ class SeedBalancer(Program):
     def _lqr(self, arm_error: float, pendulum_error: float, arm_rate: float, pendulum_rate: float) -> float:
         k = self._k
         u = -(k[0] * arm_error + k[1] * pendulum_error + k[2] * arm_rate + k[3] * pendulum_rate)
-        limit = self._limit
-        return limit if u > limit else (-limit if u < -limit else u)
+        return self._voltage.update(u)
 
     def _fo_lqr(self, arm_error: float, pendulum_error: float, arm_rate: float, pendulum_rate: float) -> float:
         k = self._k
         u = -(k[0] * arm_error + k[1] * pendulum_error
               + k[2] * self.arm_operator.step(arm_error) + k[3] * self.pendulum_operator.step(pendulum_error))
-        limit = self._limit
-        return limit if u > limit else (-limit if u < -limit else u)
+        return self._voltage.update(u)
 
     def _afo_lqr(self, arm_error: float, pendulum_error: float, arm_rate: float, pendulum_rate: float) -> float:
         band = self._dead_band
@@ -325,8 +326,7 @@ class SeedBalancer(Program):
         u = -(k[0] * arm_error + k[1] * pendulum_error
               + k[2] * self.arm_operator.step_order(arm_error, beta)
               + k[3] * self.pendulum_operator.step_order(pendulum_error, gamma))
-        limit = self._limit
-        return limit if u > limit else (-limit if u < -limit else u)
+        return self._voltage.update(u)
 
     def _swing(self, theta: float, pendulum_rate: float, arm_error: float) -> float:
         energy = 0.5 * self._pivot_inertia * pendulum_rate * pendulum_rate + self._mgl * (1.0 - math.cos(theta))
@@ -335,13 +335,12 @@ class SeedBalancer(Program):
         sign = 1.0 if direction < 0.0 else -1.0
         p = self.params
         u = p.swing_gain * (self._upright_energy - energy) / self._upright_energy * sign - p.swing_arm_gain * arm_error
-        limit = p.swing_voltage
-        return limit if u > limit else (-limit if u < -limit else u)
+        return self._swing_voltage.update(u)
 
     # -- online parameters ------------------------------------------------------------------
     def parameters(self) -> dict[str, float]:
         values = {"k_arm": self._k[0], "k_pendulum": self._k[1], "k_arm_rate": self._k[2],
-                  "k_pendulum_rate": self._k[3], "voltage_limit": self._limit}
+                  "k_pendulum_rate": self._k[3], "voltage_limit": self._voltage.maximum}
         if self.kind == "fo-lqr":
             values.update(arm_order=self.arm_operator.order, pendulum_order=self.pendulum_operator.order)
         if self.kind == "afo-lqr":
@@ -360,7 +359,8 @@ class SeedBalancer(Program):
         elif name == "voltage_limit":
             if value <= 0.0:
                 raise ConfigError(f"{self.kind}: voltage_limit: expected > 0 V, found {value}")
-            self._limit = value
+            self._voltage.minimum = -value
+            self._voltage.maximum = value
         elif name in ("arm_order", "pendulum_order"):
             if not -1.0 <= value <= 1.0:
                 raise ConfigError(f"{self.kind}: {name}: expected in [-1, 1], found {value}")

@@ -54,6 +54,7 @@ from typing import Literal
 
 import numpy as np
 
+from rtctl.blocks.selection import limit
 from rtctl.control.cart_lqr import STATE_CHANNELS, plant_linear_model
 from rtctl.control.cart_reference import CartReferenceProgram
 from rtctl.errors import ConfigError
@@ -400,11 +401,7 @@ class PredictiveController(CartReferenceProgram):
                 age = self._plan_age
                 move = self._moves[self._block_of_step[age]] if age < len(self._block_of_step) else 0.0
                 slack = float("nan")
-        u = u_lqr + move
-        if u > bound0:
-            u = bound0
-        elif u < -bound0:
-            u = -bound0
+        u = limit(-bound0, u_lqr + move, bound0)
         if self.limiter is not None:
             self.limiter.apply(t, dt, u)
         image.outputs[self._out] = u

@@ -45,6 +45,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 from rtctl.control.energy_pump import EnergyPump
+from rtctl.blocks.limits import Limit
 from rtctl.blocks.pid190 import Pid190, Pid190Words, words_from_gains
 from rtctl.blocks.program import BlockSet
 from rtctl.control.plc_flow import angle_block, bind_channels
@@ -156,8 +157,9 @@ class PlcSwingBalance(BlockSet, Program):
                    bumpless=loop == "angle")
             for loop, scale in zip(LOOPS, (self.angle_pv, self.cart_pv)))
         full = float((1 << bits) - 1)
-        self.full = full
         self.centre = full / 2.0
+        #: the sum rung's limit to the MV range
+        self.mv_range = Limit(0.0, full, name="plc-flow sum rung")
         limit = CP1H_OUTPUT_LIMIT[params.pulse_output]
         if params.frequency_max > limit:
             raise ConfigError(f"plc-flow: frequency_max {params.frequency_max:g} Hz exceeds the CP1H "
@@ -234,11 +236,7 @@ class PlcSwingBalance(BlockSet, Program):
             if not angle_pid.active:
                 angle_pid.track(self.centre + pump.speed / self.speed_per_count - (cart_mv - self.centre))
             angle_mv = angle_pid.execute(True, self.angle_pv.update(angle), dt)
-            mv = angle_mv + cart_mv - self.centre
-            if mv > self.full:
-                mv = self.full
-            elif mv < 0.0:
-                mv = 0.0
+            mv = self.mv_range.update(angle_mv + cart_mv - self.centre)
             speed = (mv - self.centre) * self.speed_per_count
         # rung 4: pulse output
         if speed >= 0.0:
