@@ -66,7 +66,11 @@ Undocumented parts: what rtctl chose
   :meth:`Pid190.track`).
 * The MV word is rounded half up to an integer, as the instruction writes it.
 
-Plain floats and preallocated slots: ``execute`` allocates nothing.
+Built from rtctl's blocks: the set-value filter is a
+:class:`~rtctl.blocks.filters.FirstOrderLag` of time constant Ti, the
+derivative a :class:`~rtctl.blocks.calculus.Derivative` of gain -s·Td and
+filter time ``derivative_filter``·Td.  Plain floats and preallocated slots:
+``execute`` allocates nothing.
 """
 
 from __future__ import annotations
@@ -76,10 +80,17 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
+from rtctl.blocks.block import Block, Range
+from rtctl.blocks.calculus import Derivative
+from rtctl.blocks.filters import FirstOrderLag
 from rtctl.errors import ConfigError
 from rtctl.profile.fields import number, option
 
 NO_INTEGRAL = 9999
+#: words an operator may change online, per block (``<block>.<word>`` in a program's parameters and the HMI)
+ONLINE_WORDS = ("set_value", "proportional_band", "integral_constant", "derivative_constant",
+                "sampling_period", "mv_lower_limit", "mv_upper_limit")
+_WORD = Range(0, 65535, whole=True)
 #: C+5 bits 04-15 code for the default α = 0.65
 ALPHA_DEFAULT_CODE = 0x000
 _TIME_UNIT_CODES = {"sampling-period": 1, "100ms": 9}
@@ -266,8 +277,14 @@ def _round_half_up(x: float) -> int:
 
 
 # -- the block ----------------------------------------------------------------------
-class Pid190:
+class Pid190(Block):
     """One PID(190) instance: its parameter block, work area, MV word and flags.
+
+    Its online parameters are the words of :data:`ONLINE_WORDS`, taken as the
+    instruction takes a changed block (see :meth:`write_words`); writing
+    ``mv_lower_limit`` or ``mv_upper_limit`` turns MV limit control on.  It
+    retains nothing: the instruction initialises its work area at every
+    OFF->ON edge, so its words are all that is worth keeping.
 
     Parameters
     ----------
@@ -285,7 +302,7 @@ class Pid190:
     __slots__ = ("name", "bumpless", "derivative_filter", "words", "mv", "mv_above", "mv_below",
                  "sampling_error", "executed", "executions", "_on", "_pending", "_sv", "_kp", "_ti",
                  "_td", "_tau", "_sign", "_weight", "_mv0", "_low", "_high", "_full", "_const_change",
-                 "_integral", "_derivative", "_pv_prev", "_sv_lag", "_acc", "_since")
+                 "_integral", "_pv_rate", "_sv_filter", "_acc", "_since")
 
     def __init__(self, words: Pid190Words, *, bumpless: bool = False, derivative_filter: float = 0.0,
                  name: str = "PID(190)") -> None:
@@ -304,14 +321,39 @@ class Pid190:
         self._on = False
         self._pending = False
         self._integral = 0.0
-        self._derivative = 0.0
-        self._pv_prev = 0.0
-        self._sv_lag = 0.0
+        #: the derivative on PV, -s·Td·dPV/dt through a lag of derivative_filter·Td (Td, filter set at each load)
+        self._pv_rate = Derivative(0.0, 0.0, name=f"{name} derivative")
+        #: the 2-PID set-value filter's lag, time constant Ti
+        self._sv_filter = FirstOrderLag(0.0, name=f"{name} set-value filter")
         self._acc = 0.0
         self._since = 0.0
         self._load_all(self.words)
 
     # -- parameters ----------------------------------------------------------------
+    ranges = {word: _WORD for word in ONLINE_WORDS}
+
+    def parameters(self) -> dict[str, float]:
+        words = self.words
+        return {word: float(getattr(words, word)) for word in ONLINE_WORDS}
+
+    def check_parameter(self, name: str, value: float) -> float:
+        self._changed_words(name, value)
+        return float(value)
+
+    def set_parameter(self, name: str, value: float) -> None:
+        self.write_words(self._changed_words(name, value))
+
+    def _changed_words(self, name: str, value: float) -> Pid190Words:
+        """The parameter block with one online word changed, validated (ConfigError naming the word)."""
+        if name not in ONLINE_WORDS:
+            raise ConfigError(f"{self.name}: no online parameter {name!r}; it has {sorted(ONLINE_WORDS)}")
+        if not math.isfinite(value) or value != int(value):
+            raise ConfigError(f"{self.name}: {name} is a PID(190) word, expected a whole number, found {value}")
+        changes = {name: int(value)}
+        if name in ("mv_lower_limit", "mv_upper_limit"):
+            changes["mv_limit_control"] = True
+        return self.words.replace(**changes).validate(self.name)
+
     def write_words(self, words: Pid190Words) -> None:
         """Write a new parameter block; it takes effect as the instruction would (see module doc).
 
@@ -343,6 +385,9 @@ class Pid190:
         if constants:
             kp, ti, td = gains_from_words(w)
             self._kp, self._ti, self._td = kp, ti, td
+            self._sv_filter.time_constant = 0.0 if ti == math.inf else ti
+            self._pv_rate.gain = -self._sign * td
+            self._pv_rate.filter_time = self.derivative_filter * td
 
     # -- the scan ---------------------------------------------------------------------
     def execute(self, on: bool, pv: float, dt: float) -> float:
@@ -393,9 +438,9 @@ class Pid190:
         self._load_all(self.words)
         self._acc = 0.0
         self._since = 0.0
-        self._pv_prev = pv
-        self._sv_lag = self._sv
-        self._derivative = 0.0
+        self._pv_rate.reset()
+        self._pv_rate.update(pv, 0.0)  # the first sample: no rate yet
+        self._sv_filter.reset(self._sv)
         self.sampling_error = False
         if self.bumpless:
             error = self._sign * (self._sv - pv)
@@ -409,21 +454,15 @@ class Pid190:
         sv = self._sv
         ti = self._ti
         if ti != math.inf:
-            if h > 0.0:
-                self._sv_lag += (sv - self._sv_lag) * h / (ti + h)
-            target = self._weight * sv + (1.0 - self._weight) * self._sv_lag
+            lag = self._sv_filter.update(sv, h) if h > 0.0 else self._sv_filter.y
+            target = self._weight * sv + (1.0 - self._weight) * lag
         else:
             target = sv
         error = sign * (target - pv)
-        td = self._td
-        if td > 0.0 and h > 0.0:
-            raw = -sign * td * (pv - self._pv_prev) / h
-            lag = self.derivative_filter * td
-            self._derivative = raw if lag == 0.0 else (lag * self._derivative + h * raw) / (lag + h)
-        self._pv_prev = pv
+        derivative = self._pv_rate.update(pv, h)
         step = error * h / ti if (ti != math.inf and h > 0.0) else 0.0
         kp = self._kp
-        u = self._mv0 + kp * (error + self._integral + step + self._derivative)
+        u = self._mv0 + kp * (error + self._integral + step + derivative)
         above = u > self._high
         below = u < self._low
         if (above and step > 0.0) or (below and step < 0.0):
@@ -459,34 +498,4 @@ class Pid190:
     @property
     def derivative(self) -> float:
         """Derivative term, PV counts (MV contribution = Kp × this)."""
-        return self._derivative
-
-
-# -- online words of named blocks (the programs' parameters and the HMI) ---------------------
-#: words an operator may change online, per block
-ONLINE_WORDS = ("set_value", "proportional_band", "integral_constant", "derivative_constant",
-                "sampling_period", "mv_lower_limit", "mv_upper_limit")
-
-
-def block_words(names: tuple[str, ...], pids: tuple[Pid190, ...]) -> dict[str, float]:
-    """``{"<block>.<word>": value}`` for the online words of named PID(190) blocks."""
-    return {f"{name}.{word}": float(getattr(pid.words, word)) for name, pid in zip(names, pids)
-            for word in ONLINE_WORDS}
-
-
-def write_block_word(kind: str, names: tuple[str, ...], pids: tuple[Pid190, ...], name: str, value: float,
-                     known: dict[str, float]) -> None:
-    """Write ``<block>.<word>`` = ``value`` as the instruction takes it; ConfigError (nothing changed) if refused.
-
-    ``known`` is every online parameter of the program, for the message.
-    """
-    block, _, word = name.partition(".")
-    if block not in names or word not in ONLINE_WORDS:
-        raise ConfigError(f"{kind}: no online parameter {name!r}; it has {sorted(known)}")
-    if value != int(value):
-        raise ConfigError(f"{kind}: {name} is a PID(190) word, expected a whole number, found {value}")
-    pid = pids[names.index(block)]
-    changes = {word: int(value)}
-    if word in ("mv_lower_limit", "mv_upper_limit"):
-        changes["mv_limit_control"] = True
-    pid.write_words(pid.words.replace(**changes))
+        return self._pv_rate.y
