@@ -17,9 +17,9 @@ import timeit
 import numpy as np
 
 from rtctl.plant.model import rk4_step
-from rtctl.plant.motor_cart_pole import MotorCartPole
-from rtctl.plant.rotary_pendulum import RotaryPendulum
-from rtctl.plant.servo_cart_pole import ServoCartPole
+from rtctl.machines.gobilda_cart.motor_cart_pole import MotorCartPole
+from rtctl.machines.quanser_rip.rotary_pendulum import RotaryPendulum
+from rtctl.machines.cp1h_cart.servo_cart_pole import ServoCartPole
 
 
 def _baseline(t, x, u):

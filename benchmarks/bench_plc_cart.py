@@ -20,7 +20,7 @@ import math
 import statistics
 import time
 
-from rtctl.experiments.cart_outcomes import HANGING
+from rtctl.machines.cp1h_cart.cart_outcomes import HANGING
 from rtctl.profile.loader import load_profile
 from rtctl.scaling.linear import ChannelScaling
 from rtctl.scan.runtime import build_program, new_image

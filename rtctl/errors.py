@@ -33,7 +33,7 @@ class DesignError(ConfigError):
     """A design (Riccati, Kalman, pole placement) has no valid result for these weights and this model.
 
     Raised when the problem admits no stabilising solution or a solver's result
-    fails its check (:mod:`rtctl.design.checks`); the message names the design
+    fails its check (:mod:`rtctl.synthesis.checks`); the message names the design
     and its weights and is the same on every platform and BLAS kernel.
     """
 

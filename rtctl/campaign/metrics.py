@@ -121,7 +121,7 @@ def trial_metrics(result, setup, controller: str) -> dict[str, Any]:
 def _experiment_metrics(result, setup, controller: str) -> dict[str, Any]:
     profile = result.profile
     if profile.experiments == "seed000" and "region" in result.trace:
-        from rtctl.experiments import seed000
+        from rtctl.machines.cp1h_cart import experiments as seed000
 
         score, amplitude = seed000.score(result, SEED000_WINDOW)
         return {"score": score, "amplitude_deg": math.degrees(amplitude)}
@@ -129,7 +129,7 @@ def _experiment_metrics(result, setup, controller: str) -> dict[str, Any]:
         reference = getattr(profile.controllers[controller].params, "cart_reference", None)
         if reference is None:
             return {}
-        from rtctl.experiments import seed001
+        from rtctl.machines.gobilda_cart import experiments as seed001
 
         figures = seed001.evaluate(result, reference)
         row = {name: _number(figures["states"][label][key]) for name, (label, key) in TABLE_II.items()}
@@ -137,7 +137,7 @@ def _experiment_metrics(result, setup, controller: str) -> dict[str, Any]:
         row["t1_objectives_met"] = all(all(m.values()) for m in seed001.objectives(figures).values())
         return row
     if profile.experiments == "seed002":
-        from rtctl.experiments import seed002
+        from rtctl.machines.quanser_rip import experiments as seed002
 
         scene = seed002.scenario(setup.experiment, setup.duration) if setup.experiment else seed002.Scenario(
             0.0, tuple(d for d in setup.disturbances if d.kind != "parameter"))

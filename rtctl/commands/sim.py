@@ -14,7 +14,7 @@ import sys
 from rtctl import plugins
 from rtctl.commands.arguments import check_writable, seconds
 from rtctl.errors import ConfigError
-from rtctl.experiments.result import SimOptions
+from rtctl.machine import SimOptions
 from rtctl.log.progress import Progress
 from rtctl.profile.loader import load_profile, read_override
 

@@ -1,6 +1,6 @@
 """``rtctl tune --profile quanser-rip --controller afo-lqr``: seed 002's parameter search in simulation.
 
-See :mod:`rtctl.design.tuning` for the cost, the bounds and the search.  The
+See :mod:`rtctl.machines.quanser_rip.tuning` for the cost, the bounds and the search.  The
 result is written as a profile override (``--output FILE``): a YAML mapping
 ``controllers: {NAME: {params: {...}}}`` that ``load_profile(name,
 overrides=...)`` merges over the profile.
@@ -40,7 +40,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from rtctl.campaign.engine import Engine
-    from rtctl.design.tuning import SEARCHED, SEED_START, tune
+    from rtctl.machines.quanser_rip.tuning import SEARCHED, SEED_START, tune
 
     profile = load_profile(args.profile)
     config = profile.controller_config(args.controller)

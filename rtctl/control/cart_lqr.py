@@ -77,7 +77,7 @@ def check_stable(name: str, A: np.ndarray, B: np.ndarray, K: np.ndarray) -> np.n
 
 def design(params: Params, A: np.ndarray, B: np.ndarray, name: str = "cart-lqr") -> tuple[np.ndarray, float, np.ndarray]:
     """``(K, N̄, closed-loop poles)`` for ``params`` on the linear model ``(A, B)``."""
-    from rtctl.design.lqr import closed_loop_poles, controllability_rank, lqr
+    from rtctl.synthesis.lqr import closed_loop_poles, controllability_rank, lqr
 
     if controllability_rank(A, B) < A.shape[0]:
         raise ConfigError(f"{name}: the plant's linear model is not controllable (rank "

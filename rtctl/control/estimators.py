@@ -77,10 +77,10 @@ def steady_state_gain(sampling_period: float, resolution: float, acceleration_no
     with Applications to Tracking*, 6.5), and ``(k_angle, k_rate) = (α, β/T)``.
     The a-priori covariance P they imply is checked as a solution of the
     filter's discrete Riccati equation (the dual of a discrete LQR,
-    :func:`rtctl.design.checks.check_riccati`), so a wrong gain is a
+    :func:`rtctl.synthesis.checks.check_riccati`), so a wrong gain is a
     DesignError, never a silent estimate; numpy only, no scipy at start.
     """
-    from rtctl.design.checks import check_problem, check_riccati
+    from rtctl.synthesis.checks import check_problem, check_riccati
 
     F, H, Q, R = model(sampling_period, resolution, acceleration_noise)
     T, noise = sampling_period, float(R[0, 0])

@@ -136,7 +136,7 @@ def design_gain(params: Params, profile: Any) -> tuple[float, float, float, floa
         return tuple(float(k) for k in params.gain)
     import numpy as np
 
-    from rtctl.design.lqr import lqr
+    from rtctl.synthesis.lqr import lqr
 
     A, B = linear_model(profile)
     design = lqr(A, B, np.diag(params.state_weights), [[params.input_weight]],

@@ -154,7 +154,7 @@ def estimate_solve_time(rows: int, variables: int) -> float:
 
 def design(params: Params, A: np.ndarray, B: np.ndarray, scan_period: float | None = None) -> MpcDesign:
     """Build the prediction, cost and constraint matrices; ConfigError for an unusable set-up."""
-    from rtctl.design.lqr import controllability_rank, dlqr
+    from rtctl.synthesis.lqr import controllability_rank, dlqr
 
     Ph, Ch, Ts = int(params.prediction_horizon), int(params.control_horizon), float(params.sampling_period)
     if scan_period is not None and abs(scan_period - Ts) > 1e-12:

@@ -111,7 +111,7 @@ class StateFeedback(Program):
 
 def design_gain(params: Params, profile: Profile) -> np.ndarray:
     """K from the plant's linear model and Q, R (or as given); checked for stability."""
-    from rtctl.design.lqr import closed_loop_poles, lqr   # design-time: scipy only when a profile builds one
+    from rtctl.synthesis.lqr import closed_loop_poles, lqr   # design-time: scipy only when a profile builds one
 
     model = plugins.resolve("plant", profile.plant.model, profile.path)(profile.plant.params)
     A, B = model.linear_model()

@@ -85,7 +85,7 @@ def test_two_worker_cluster_matches_inline(quanser_spec, tmp_path, dask_cluster,
 
 
 def test_tuning_rounds_on_the_cluster_match_inline(cluster_engine):
-    from rtctl.design import tuning
+    from rtctl.machines.quanser_rip import tuning
 
     start = dict(tuning.SEED_START)
     args = dict(max_trials=3, seed=2, workers=2, duration=0.5)

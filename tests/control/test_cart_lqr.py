@@ -6,7 +6,7 @@ import pytest
 from rtctl.control import cart_lqr
 from rtctl.errors import ConfigError
 from rtctl.image import ProcessImage
-from rtctl.plant.motor_cart_pole import MotorCartPole
+from rtctl.machines.gobilda_cart.motor_cart_pole import MotorCartPole
 from rtctl.profile.loader import load_profile
 from rtctl.scan.session import simulate
 
@@ -81,7 +81,7 @@ def test_seed_gain_in_closed_loop_lets_the_pendulum_fall():
 
 
 def test_design_report_states_the_stability_findings():
-    from rtctl.design import seed001
+    from rtctl.machines.gobilda_cart import design as seed001
 
     data = seed001.report(load_profile("gobilda-cart"))
     assert data["controllability_rank"] == 4

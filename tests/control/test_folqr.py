@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from rtctl.control import folqr
-from rtctl.design.checks import riccati_residual
-from rtctl.design.lqr import lqr
+from rtctl.synthesis.checks import riccati_residual
+from rtctl.synthesis.lqr import lqr
 from rtctl.errors import ConfigError
 from rtctl.image import ProcessImage
 from rtctl.profile.loader import load_profile

@@ -7,7 +7,7 @@ import pytest
 
 from rtctl.control import mpc
 from rtctl.errors import ConfigError
-from rtctl.plant.motor_cart_pole import MotorCartPole
+from rtctl.machines.gobilda_cart.motor_cart_pole import MotorCartPole
 from rtctl.profile.loader import load_profile
 from rtctl.profile.schema import OvervoltageAllowance
 from rtctl.scan.session import simulate

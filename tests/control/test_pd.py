@@ -6,7 +6,7 @@ import pytest
 from rtctl.control import cart_lqr, pd
 from rtctl.errors import ConfigError
 from rtctl.image import ProcessImage
-from rtctl.plant.motor_cart_pole import MotorCartPole
+from rtctl.machines.gobilda_cart.motor_cart_pole import MotorCartPole
 from rtctl.profile.loader import load_profile
 from rtctl.scan.session import simulate
 

@@ -8,9 +8,9 @@ import types
 import pytest
 
 from rtctl.plant.model import rk4_step
-from rtctl.plant.motor_cart_pole import MotorCartPole
-from rtctl.plant.rotary_pendulum import RotaryPendulum
-from rtctl.plant.servo_cart_pole import ServoCartPole
+from rtctl.machines.gobilda_cart.motor_cart_pole import MotorCartPole
+from rtctl.machines.quanser_rip.rotary_pendulum import RotaryPendulum
+from rtctl.machines.cp1h_cart.servo_cart_pole import ServoCartPole
 
 STEP = 1e-3
 DURATION = 10.0

@@ -12,7 +12,7 @@ import pytest
 import yaml
 
 from rtctl import plugins
-from rtctl.design.lqr import lqr
+from rtctl.synthesis.lqr import lqr
 from rtctl.profile.loader import load_profile
 
 PROFILES = Path(__file__).resolve().parents[2] / "firmware_profiles"

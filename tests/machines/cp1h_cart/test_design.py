@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from rtctl.control.pid190 import words_from_gains
-from rtctl.design import seed000
-from rtctl.design.lqr import lqr
+from rtctl.machines.cp1h_cart import design as seed000
+from rtctl.synthesis.lqr import lqr
 from rtctl.profile.loader import load_profile
 
 

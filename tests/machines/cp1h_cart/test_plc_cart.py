@@ -8,7 +8,7 @@ import pytest
 from rtctl.control import plc_cart, plc_inputs
 from rtctl.control.zoning import INVERTED, PENDULUM
 from rtctl.errors import ConfigError
-from rtctl.experiments.cart_outcomes import HANGING, hold_outcome
+from rtctl.machines.cp1h_cart.cart_outcomes import HANGING, hold_outcome
 from rtctl.profile.loader import load_profile
 from rtctl.scan.runtime import build_program, new_image
 from rtctl.scan.session import simulate

@@ -51,7 +51,7 @@ from functools import partial
 import numpy as np
 
 from rtctl.campaign.engine import run_trials
-from rtctl.experiments.result import ExperimentResult, SimOptions
+from rtctl.machine import ExperimentResult, SimOptions
 from rtctl.profile.schema import Disturbance
 
 DURATION = 20.0

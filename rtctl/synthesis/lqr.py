@@ -4,7 +4,7 @@
 ``K = (R + B^T P B)^-1 B^T P A`` with
 ``A^T P A - P - A^T P B (R + B^T P B)^-1 B^T P A + Q = 0`` (discrete); the
 control law is ``u = -K x``.  The problem is checked before scipy is called and
-the solution after (:mod:`rtctl.design.checks`), so a design either returns a
+the solution after (:mod:`rtctl.synthesis.checks`), so a design either returns a
 stabilising gain or raises one :class:`~rtctl.errors.DesignError`, whatever the
 platform and BLAS kernel.
 """
@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from rtctl.design.checks import check_problem, check_riccati, describe_weights
+from rtctl.synthesis.checks import check_problem, check_riccati, describe_weights
 from rtctl.errors import DesignError
 
 

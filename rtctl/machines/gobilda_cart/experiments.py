@@ -4,7 +4,7 @@
 controller runs 25 s from rest towards ``r_x = 0.5 m``, ``r_θ = 0`` on the
 simulated plant (the real executor, the limits stage with the saturation
 rule, the simulated clock).  The table gives the metrics of
-:mod:`rtctl.experiments.metrics` for x, θ, ẋ, θ̇, the average electrical power,
+:mod:`rtctl.machines.gobilda_cart.performance` for x, θ, ẋ, θ̇, the average electrical power,
 the cost of transport and the controller's own compute time over the run,
 beside the seed's Table II, with the Table I objectives marked.
 """
@@ -15,8 +15,8 @@ import math
 
 import numpy as np
 
-from rtctl.experiments import metrics
-from rtctl.experiments.result import ExperimentResult, SimOptions
+from rtctl.machines.gobilda_cart import performance as metrics
+from rtctl.machine import ExperimentResult, SimOptions
 
 EXPERIMENTS = {
     "table-ii": "Table II: 25 s from rest to r_x = 0.5 m; settling, rise, OS, e_ss, power, COT, compute time",

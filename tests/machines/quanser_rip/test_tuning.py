@@ -2,7 +2,7 @@ import math
 
 import yaml
 
-from rtctl.design import tuning
+from rtctl.machines.quanser_rip import tuning
 from rtctl.profile.loader import load_profile
 
 

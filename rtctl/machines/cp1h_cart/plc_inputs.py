@@ -33,7 +33,7 @@ class InputRung:
     ----------
     indices
         Angle, position and end-stop input indices (end stop -1: none), as
-        :func:`~rtctl.control.plc_flow.bind_channels` returns them first.
+        :func:`~rtctl.machines.cp1h_cart.plc_flow.bind_channels` returns them first.
     word_bits
         Width of the signed angle word.
     valid

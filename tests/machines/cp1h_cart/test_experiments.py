@@ -4,8 +4,8 @@ import math
 
 import pytest
 
-from rtctl.experiments import seed000
-from rtctl.experiments.result import SimOptions
+from rtctl.machines.cp1h_cart import experiments as seed000
+from rtctl.machine import SimOptions
 from rtctl.profile.loader import load_profile
 
 
@@ -60,7 +60,7 @@ def test_default_flow_scores_s_in_the_short_trials(profile):
 
 
 def test_push_and_robustness_tables(profile):
-    from rtctl.experiments import cart_outcomes
+    from rtctl.machines.cp1h_cart import cart_outcomes
 
     push = cart_outcomes.push(profile, None, SimOptions(duration=3.0))
     assert push.data["pushes"]["1"]["recovered"]

@@ -18,7 +18,7 @@ import numpy as np
 from rtctl.control import folqr
 from rtctl.control.estimators import steady_state_gain
 from rtctl.control.fractional import accuracy_table, fixed_pole_weights, OperatorSpec
-from rtctl.design.lqr import closed_loop_poles, controllability_rank, lqr
+from rtctl.synthesis.lqr import closed_loop_poles, controllability_rank, lqr
 
 ACCURACY_ORDERS = (-1.0, -0.5, 0.0, 0.5, 0.755, 0.782, 1.0)
 

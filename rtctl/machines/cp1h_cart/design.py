@@ -16,7 +16,7 @@ What the report does, step by step:
    desired polynomial (12) carries the factor s for that reason).  The
    Riccati equation is therefore solved on the controllable subspace
    (orthonormal basis of the controllability matrix) and K mapped back; the
-   full 5-state solve of :func:`rtctl.design.lqr.lqr` is reported beside it.
+   full 5-state solve of :func:`rtctl.synthesis.lqr.lqr` is reported beside it.
 3. **Algebraic method** (eqs. 10-16, 30-33), solved numerically rather than
    from the garbled Maple expressions (13a-c): ζ and ωn from %OS and the
    settling time by (30)-(31); the closed-loop characteristic polynomial of
@@ -60,9 +60,9 @@ import scipy.linalg
 
 from rtctl import plugins
 from rtctl.control.pid190 import gains_from_words, words_from_gains
-from rtctl.control.plc_flow import INVERTED, Params as PlcParams, loop_scaling, region_words
-from rtctl.design.checks import check_placement
-from rtctl.design.lqr import closed_loop_poles, controllability_rank, lqr
+from rtctl.machines.cp1h_cart.plc_flow import INVERTED, Params as PlcParams, loop_scaling, region_words
+from rtctl.synthesis.checks import check_placement
+from rtctl.synthesis.lqr import closed_loop_poles, controllability_rank, lqr
 from rtctl.errors import ConfigError, DesignError
 from rtctl.profile.schema import Profile
 
@@ -262,7 +262,7 @@ def gear_inference(profile: Profile, params: PlcParams) -> dict[str, Any]:
 
 def two_loop_design(profile: Profile, Q=TWO_LOOP_Q, R: float = TWO_LOOP_R) -> dict[str, Any]:
     """The default flow's gains: LQR for the cart acceleration, integrated once into two PI blocks, as PID(190) words."""
-    from rtctl.control.plc_cart import pv_scale
+    from rtctl.machines.cp1h_cart.plc_cart import pv_scale
 
     c, w0sq = _pendulum(profile)
     A = np.array([[0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0], [0.0, 0.0, w0sq, 0.0]])

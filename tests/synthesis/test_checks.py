@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from rtctl.design import checks, seed000
-from rtctl.design.lqr import dlqr, lqr
+from rtctl.synthesis import checks
+from rtctl.machines.cp1h_cart import design as seed000
+from rtctl.synthesis.lqr import dlqr, lqr
 from rtctl.errors import ConfigError, DesignError
 from rtctl.profile.loader import load_profile
 

@@ -6,7 +6,7 @@ The seed's structure is kept: the angle word through an SCL block, zoning
 added that the seed's flow lacks and a real machine needs, each in PLC
 instructions a CP1H runs:
 
-* **Pendulum region: energy swing-up rungs** (:class:`~rtctl.control.energy_pump.EnergyPump`,
+* **Pendulum region: energy swing-up rungs** (:class:`~rtctl.machines.cp1h_cart.energy_pump.EnergyPump`,
   floating-point +F/-F/*F, COS, LIMT) instead of a PID on the angle with a
   46° set value: they bring the pendulum from hanging at rest to the edge
   of the inverted region while a weak PD keeps the cart near the centre.
@@ -22,7 +22,7 @@ instructions a CP1H runs:
 One scan, rung by rung:
 
 1. angle word -> θ (SCL), cart counter -> x (the channel's scaling, m);
-   faults (:class:`~rtctl.control.plc_inputs.InputRung`, as the seed's flow):
+   faults (:class:`~rtctl.machines.cp1h_cart.plc_inputs.InputRung`, as the seed's flow):
    angle word outside the sensor's range or frozen while pulses move, |x| at
    ``travel_limit`` or the end-stop input;
 2. angle-rate rung (every scan, both regions) and zoning;
@@ -44,10 +44,10 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
-from rtctl.control.energy_pump import EnergyPump
+from rtctl.machines.cp1h_cart.energy_pump import EnergyPump
 from rtctl.control.pid190 import Pid190, Pid190Words, block_words, words_from_gains, write_block_word
-from rtctl.control.plc_flow import angle_block, bind_channels
-from rtctl.control.plc_inputs import InputRung
+from rtctl.machines.cp1h_cart.plc_flow import angle_block, bind_channels
+from rtctl.machines.cp1h_cart.plc_inputs import InputRung
 from rtctl.control.program import Program
 from rtctl.control.zoning import INVERTED, PENDULUM, REGION_NAMES, Zoning, region_summary
 from rtctl.errors import ConfigError
@@ -77,7 +77,7 @@ class LoopPid:
 
 @dataclass(frozen=True)
 class Swing:
-    """The swing-up rungs' constants (see :mod:`rtctl.control.energy_pump`)."""
+    """The swing-up rungs' constants (see :mod:`rtctl.machines.cp1h_cart.energy_pump`)."""
 
     gain: float = number(0.05, minimum=0.0, doc="pump gain, (m/s^2) per (rad^2/s^2) of missing energy")
     accel_limit: float = quantity("m/s^2", 3.0, minimum=0.0, doc="largest pump acceleration")

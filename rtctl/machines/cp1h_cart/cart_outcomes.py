@@ -33,7 +33,7 @@ import numpy as np
 
 from rtctl.control.program import Program
 from rtctl.control.zoning import INVERTED
-from rtctl.experiments.result import ExperimentResult, SimOptions
+from rtctl.machine import ExperimentResult, SimOptions
 from rtctl.image import ProcessImage
 from rtctl.profile.schema import Profile
 from rtctl.scan.runtime import build_program

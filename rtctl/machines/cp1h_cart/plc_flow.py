@@ -23,7 +23,7 @@ One scan, step by step as the ladder program does it:
    ``direction`` (0/1).
 
 Faults (values, latched; pulses stopped at once): the checks of rung 1,
-:class:`~rtctl.control.plc_inputs.InputRung` (angle word out of the sensor's
+:class:`~rtctl.machines.cp1h_cart.plc_inputs.InputRung` (angle word out of the sensor's
 range or frozen while pulses move, cart at the travel limit).  A PID(190)
 word out of range is refused when the program is built or changed online
 (ConfigError naming the field).
@@ -41,7 +41,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 from rtctl.control.pid190 import Pid190, Pid190Words, block_words, words_from_gains, write_block_word
-from rtctl.control.plc_inputs import InputRung
+from rtctl.machines.cp1h_cart.plc_inputs import InputRung
 from rtctl.control.program import Program
 from rtctl.control.zoning import INVERTED, PENDULUM, REGION_NAMES, Zoning, region_summary
 from rtctl.errors import ConfigError

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from rtctl.control import cart_lqr, mpc, pd
-from rtctl.design.lqr import closed_loop_poles, controllability_rank
+from rtctl.synthesis.lqr import closed_loop_poles, controllability_rank
 
 #: seed 001 eq. (19) and eq. (22)
 SEED_GAIN = (-31.6228, 113.3629, -240.1784, 33.5693)

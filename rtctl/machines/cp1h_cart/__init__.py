@@ -1,0 +1,1 @@
+"""The cp1h_cart machine."""

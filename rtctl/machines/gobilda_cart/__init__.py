@@ -1,0 +1,1 @@
+"""The gobilda_cart machine."""

@@ -1,0 +1,1 @@
+"""The quanser_rip machine."""
