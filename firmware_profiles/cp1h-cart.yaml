@@ -4,8 +4,7 @@
 name: cp1h-cart
 description: Seed 000 cart-pole, CP1H pulse train to an R88D-KP servo, 10 ms PID(190) scan
 source: "seed 000 (Omron CP1H + R88D-KP cart-pole), Table I; drive figures assumed"
-experiments: seed000
-design: seed000
+machine: cp1h-cart
 
 scan:
   period: 10 ms                 # PID(190)'s smallest sampling period

@@ -2,8 +2,7 @@
 name: gobilda-cart
 description: Seed 001 cart-pole, goBilda 5202 motor on a belt, voltage drive, 1 kHz scan
 source: "seed 001 (LQR/PD/MPC cart-pole with actuator dynamics), Table III"
-experiments: seed001
-design: seed001
+machine: gobilda-cart
 
 scan:
   period: 1 ms                  # seed 001's T_s

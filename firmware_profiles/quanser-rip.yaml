@@ -2,8 +2,7 @@
 name: quanser-rip
 description: Seed 002 Quanser rotary inverted pendulum, motor voltage drive, 1 kHz scan
 source: "seed 002 (Quanser RIP, AFO-LQR), Table I"
-experiments: seed002
-design: seed002
+machine: quanser-rip
 
 scan:
   period: 1 ms

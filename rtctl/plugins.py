@@ -34,8 +34,8 @@ program    a :class:`~rtctl.control.program.Program` subclass or a factory, ``ta
            called as ``target(params, profile)`` and returning a Program    its module's ``Params``
 transport  a :class:`~rtctl.transports.base.Transport` subclass or a        as for programs; none:
            factory, called as ``target(url, profile)``                      no ``io.links`` entry
-machine    a module or object with a machine's experiments and design       --
-           report (see :mod:`rtctl.machine`)
+machine    a :class:`~rtctl.machine.Machine` instance or subclass (built    --
+           with no arguments): experiments, design report, campaign metrics
 ========== ================================================================ =======================
 """
 
@@ -300,6 +300,11 @@ def _failure(plugin: Plugin, exc: BaseException) -> PluginError:
 def _check_type(plugin: Plugin, target: Any) -> None:
     kind, word = plugin.kind, WORDS[plugin.kind]
     if kind == "machine":
+        from rtctl.machine import Machine
+
+        if not (isinstance(target, Machine) or (isinstance(target, type) and issubclass(target, Machine))):
+            raise PluginError(f"{word} {plugin.name!r}: expected a Machine (rtctl.api.Machine) instance or "
+                              f"subclass, found {_described(target)}")
         return
     if kind == "plant":
         from rtctl.plant.model import PlantModel
@@ -326,14 +331,3 @@ def _described(value: Any) -> str:
     if callable(value):
         return f"function {getattr(value, '__module__', '?')}.{getattr(value, '__qualname__', '?')}"
     return f"a {type(value).__name__}"
-
-
-def profile_module(profile: Any, kind: str) -> Any:
-    """The module a profile names for ``kind`` ("experiments" or "design"): ``rtctl.<kind>.<name>``."""
-    name = getattr(profile, kind)
-    if not name:
-        raise ConfigError(f"{profile.path}: profile {profile.name!r} names no {kind} module")
-    try:
-        return importlib.import_module(f"rtctl.{kind}.{name}")
-    except ModuleNotFoundError as exc:
-        raise ConfigError(f"{profile.path}: {kind} module rtctl.{kind}.{name} is not available ({exc.name})") from None

@@ -18,7 +18,7 @@ from rtctl.campaign.engine import Engine, reason
 from rtctl.campaign.results import ResultsWriter, finished_ids, schema
 from rtctl.campaign.runner import run_trial
 from rtctl.campaign.spec import Campaign
-from rtctl.campaign.trials import Trial, parameter_columns
+from rtctl.campaign.trials import Trial, parameter_columns, setup_of
 
 
 @dataclass
@@ -36,7 +36,7 @@ def default_output(campaign: Campaign) -> str:
 
 
 def row_schema(campaign: Campaign):
-    return schema(parameter_columns(campaign), metrics.columns(campaign.profile))
+    return schema(parameter_columns(campaign), metrics.columns(setup_of(campaign)))
 
 
 def failed_row(trial: Trial, reason: str) -> dict:

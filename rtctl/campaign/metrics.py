@@ -2,17 +2,11 @@
 
 For every trial:
 
-``balanced``         no fault, the run reached its duration, and the balance state
-                     (``balance.state``, the true plant angle) stayed within
-                     ``balance.fall_angle`` of ``balance.upright`` from the catch on;
-``caught_time``      s, the catch: 0 for a trial that starts inside that band, else
-                     (a swing-up) its first sample inside it (NaN: never caught);
-``fell_time``        s, when it first left that band after the catch or the run
-                     faulted (NaN if balanced; the end of the run if never caught);
 ``fault``            the runtime's fault reason, if any;
-``rms.STATE``        RMS of each plant state's error from its reference (the
-                     balance state: wrapped angle from upright; others: from
-                     ``references``, default 0), SI, from the catch on;
+``rms.NAME``         RMS of each plant state's error from its reference (``references``,
+                     default 0; the balance state: wrapped angle from upright), and of each
+                     input channel the spec gives a reference (a setpoint), SI; from the
+                     catch on for a pendulum;
 ``peak.OUTPUT``      max |applied output|, SI, for each analogue output channel;
 ``saturated.OUTPUT`` s the output was held at its limit: the limits stage changed
                      the command, or the applied value is at the channel's
@@ -21,10 +15,26 @@ For every trial:
                      of the simulated scan (link latency longer than the period
                      overruns it; lost samples are bad I/O cycles).
 
-Where the profile's experiments define them: seed 000's S / MS / US score
-(``score``, ``amplitude_deg``; programs with a zoning ``region`` trace), seed
-001's Table II figures (``t2.*``) and whether Table I's objectives are met,
-seed 002's KBMs (``kbm.*``, with the campaign's scenario).
+A pendulum (the spec's ``balance:``, or a profile with a ``balance:`` watch) adds:
+
+``balanced``         no fault, the run reached its duration, and the balance state
+                     (``balance.state``, the true plant angle) stayed within
+                     ``balance.fall_angle`` of ``balance.upright`` from the catch on;
+``caught_time``      s, the catch: 0 for a trial that starts inside that band, else
+                     (a swing-up) its first sample inside it (NaN: never caught);
+``fell_time``        s, when it first left that band after the catch or the run
+                     faulted (NaN if balanced; the end of the run if never caught).
+
+Any other loop (a tank level, a motor speed) adds instead:
+
+``completed``        no fault and the run reached its duration;
+``settle_time.NAME`` s, for each signal of the spec's ``settle:`` (state or input channel ->
+                     tolerance, SI): the time after which its error from its reference stays
+                     within the tolerance (NaN: never);
+``settled``          completed, and every ``settle:`` signal settled.
+
+Then the profile's machine's own columns (:meth:`rtctl.machine.Machine.trial_metrics`):
+seed 000's S / MS / US score, seed 001's Table II figures, seed 002's KBMs.
 """
 
 from __future__ import annotations
@@ -35,13 +45,7 @@ from typing import Any
 import numpy as np
 
 from rtctl import plugins
-
-#: seed 001 Table II figures kept per trial: column -> (state label, figure)
-TABLE_II = {"t2.t_settle_x": ("x", "settling_time"), "t2.t_rise_x": ("x", "rise_time"),
-            "t2.os_x": ("x", "overshoot"), "t2.ess_x": ("x", "steady_state_error"),
-            "t2.t_settle_theta": ("θ", "settling_time"), "t2.os_theta": ("θ", "overshoot")}
-KBMS = ("e_theta_rms", "os_theta", "t_set_theta", "e_alpha_rms", "alpha_off", "alpha_pp", "msv", "v_peak")
-SEED000_WINDOW = 3.0
+from rtctl.machine import machine_of
 
 
 def analogue_outputs(profile) -> list:
@@ -49,23 +53,49 @@ def analogue_outputs(profile) -> list:
     return [c for c in profile.io.outputs if c.unit != "1"]
 
 
-def columns(profile) -> dict[str, str]:
-    """Every metric column a trial of ``profile`` can fill, with its type (``float``, ``bool``, ``str``)."""
+def columns(setup) -> dict[str, str]:
+    """Every metric column a trial of a campaign (its :class:`~rtctl.campaign.trials.Setup`) can fill, with its type.
+
+    Types are ``float``, ``bool`` and ``str``.
+    """
+    profile = setup.profile
     model = plugins.resolve("plant", profile.plant.model, profile.path)
-    out = {"balanced": "bool", "caught_time": "float", "fell_time": "float", "fault": "str"}
+    if setup.balance is not None:
+        out = {"balanced": "bool", "caught_time": "float", "fell_time": "float", "fault": "str"}
+    else:
+        out = {"completed": "bool", "settled": "bool", "fault": "str"}
+        out.update({f"settle_time.{name}": "float" for name, _ in setup.settle})
     out.update({f"rms.{s}": "float" for s in model.state_names})
+    out.update({f"rms.{name}": "float" for name, _ in setup.references if name not in model.state_names})
     for channel in analogue_outputs(profile):
         out[f"peak.{channel.name}"] = "float"
         out[f"saturated.{channel.name}"] = "float"
     out.update({"overruns": "float", "missed_slots": "float", "io_bad_cycles": "float"})
-    if profile.experiments == "seed000":
-        out.update({"score": "str", "amplitude_deg": "float"})
-    elif profile.experiments == "seed001":
-        out.update({name: "float" for name in TABLE_II})
-        out.update({"t2.mean_power": "float", "t1_objectives_met": "bool"})
-    elif profile.experiments == "seed002":
-        out.update({f"kbm.{k}": "float" for k in KBMS})
+    machine = machine_of(profile)
+    if machine is not None:
+        out.update(machine.metric_columns(profile))
     return out
+
+
+def headline(setup) -> str:
+    """The column a summary ranks trials by: the balance state's RMS error, else the first referenced signal's."""
+    if setup.balance is not None:
+        return f"rms.{setup.balance.state}"
+    names = [name for name, _ in setup.references] or [name for name, _ in setup.settle]
+    if names:
+        return f"rms.{names[0]}"
+    model = plugins.resolve("plant", setup.profile.plant.model, setup.profile.path)
+    return f"rms.{model.state_names[0]}"
+
+
+def succeeded(row: dict) -> bool:
+    """A trial that ran and met its goal: balanced (a pendulum), else settled (with ``settle:``), else completed."""
+    if row["status"] != "ok":
+        return False
+    for goal in ("balanced", "settled", "completed"):
+        if row.get(goal) is not None:
+            return bool(row[goal])
+    return False
 
 
 def wrap(angle: np.ndarray) -> np.ndarray:
@@ -78,27 +108,27 @@ def trial_metrics(result, setup, controller: str) -> dict[str, Any]:
     profile = result.profile
     balance = setup.balance
     t = result.t
-    error = np.abs(wrap(result.states[balance.state] - balance.upright)) if len(t) else np.zeros(0)
-    inside = np.nonzero(error <= balance.fall_angle)[0]
-    catch = int(inside[0]) if len(inside) else len(t)  # 0 for a trial that starts inside the band
-    outside = catch + np.nonzero(error[catch:] > balance.fall_angle)[0]
-    complete = result.fault is None and len(t) and t[-1] >= setup.duration - 1.5 * profile.scan.period
-    row: dict[str, Any] = {"fault": result.fault,
-                           "caught_time": float(t[catch] - t[0]) if catch < len(t) else math.nan}
-    if len(outside):
-        row["fell_time"] = float(t[outside[0]])
-    elif not complete or catch == len(t):
-        row["fell_time"] = float(t[-1]) if len(t) else 0.0
+    complete = bool(result.fault is None and len(t) and t[-1] >= setup.duration - 1.5 * profile.scan.period)
+    row: dict[str, Any] = {"fault": result.fault}
+    if balance is not None:
+        catch = _balance(row, result, balance, complete)
     else:
-        row["fell_time"] = math.nan
-    row["balanced"] = bool(complete and catch < len(t) and not len(outside))
+        catch = 0
+        row["completed"] = complete
     references = dict(setup.references)
     for name, values in result.states.items():
         values = values[catch:]
         if not len(values):
             continue
-        e = wrap(values - balance.upright) if name == balance.state else values - references.get(name, 0.0)
+        e = wrap(values - balance.upright) if balance is not None and name == balance.state \
+            else values - references.get(name, 0.0)
         row[f"rms.{name}"] = float(np.sqrt(np.mean(e ** 2)))
+    for name, reference in references.items():
+        if name not in result.states and name in result.inputs and len(result.inputs[name][catch:]):
+            e = result.inputs[name][catch:] - reference
+            row[f"rms.{name}"] = float(np.sqrt(np.mean(e ** 2)))
+    if balance is None:
+        _settle(row, result, setup, complete)
     period = profile.scan.period
     for channel in analogue_outputs(profile):
         applied, commanded = result.applied[channel.name], result.outputs[channel.name]
@@ -113,39 +143,41 @@ def trial_metrics(result, setup, controller: str) -> dict[str, Any]:
     stats = result.stats
     row.update(overruns=float(stats["overruns"]), missed_slots=float(stats["missed_slots"]),
                io_bad_cycles=float(stats["io_bad_cycles"]))
-    if len(t) > 1:
-        row.update(_experiment_metrics(result, setup, controller))
+    machine = machine_of(profile)
+    if len(t) > 1 and machine is not None:
+        row.update(machine.trial_metrics(result, setup, controller))
     return row
 
 
-def _experiment_metrics(result, setup, controller: str) -> dict[str, Any]:
-    profile = result.profile
-    if profile.experiments == "seed000" and "region" in result.trace:
-        from rtctl.machines.cp1h_cart import experiments as seed000
-
-        score, amplitude = seed000.score(result, SEED000_WINDOW)
-        return {"score": score, "amplitude_deg": math.degrees(amplitude)}
-    if profile.experiments == "seed001":
-        reference = getattr(profile.controllers[controller].params, "cart_reference", None)
-        if reference is None:
-            return {}
-        from rtctl.machines.gobilda_cart import experiments as seed001
-
-        figures = seed001.evaluate(result, reference)
-        row = {name: _number(figures["states"][label][key]) for name, (label, key) in TABLE_II.items()}
-        row["t2.mean_power"] = float(figures["mean_power"])
-        row["t1_objectives_met"] = all(all(m.values()) for m in seed001.objectives(figures).values())
-        return row
-    if profile.experiments == "seed002":
-        from rtctl.machines.quanser_rip import experiments as seed002
-
-        scene = seed002.scenario(setup.experiment, setup.duration) if setup.experiment else seed002.Scenario(
-            0.0, tuple(d for d in setup.disturbances if d.kind != "parameter"))
-        values = seed002.kbms(result.t, result.inputs["arm_angle"], result.inputs["pendulum_angle"],
-                              seed002.motor_voltage(result, scene), scene, seed002._resolution(profile))
-        return {f"kbm.{k}": float(v) for k, v in values.items()}
-    return {}
+def _balance(row: dict, result, balance, complete: bool) -> int:
+    """Fill ``caught_time``, ``fell_time`` and ``balanced``; returns the catch's sample index."""
+    t = result.t
+    error = np.abs(wrap(result.states[balance.state] - balance.upright)) if len(t) else np.zeros(0)
+    inside = np.nonzero(error <= balance.fall_angle)[0]
+    catch = int(inside[0]) if len(inside) else len(t)  # 0 for a trial that starts inside the band
+    outside = catch + np.nonzero(error[catch:] > balance.fall_angle)[0]
+    row["caught_time"] = float(t[catch] - t[0]) if catch < len(t) else math.nan
+    if len(outside):
+        row["fell_time"] = float(t[outside[0]])
+    elif not complete or catch == len(t):
+        row["fell_time"] = float(t[-1]) if len(t) else 0.0
+    else:
+        row["fell_time"] = math.nan
+    row["balanced"] = bool(complete and catch < len(t) and not len(outside))
+    return catch
 
 
-def _number(value) -> float:
-    return math.nan if value is None else float(value)
+def _settle(row: dict, result, setup, complete: bool) -> None:
+    """Fill ``settle_time.NAME`` per ``settle:`` signal and ``settled``."""
+    references = dict(setup.references)
+    t = result.t
+    settled = complete
+    for name, tolerance in setup.settle:
+        values = result.states[name] if name in result.states else result.inputs[name]
+        outside = np.nonzero(np.abs(values - references.get(name, 0.0)) > tolerance)[0]
+        if not len(t) or (len(outside) and outside[-1] == len(t) - 1):
+            row[f"settle_time.{name}"] = math.nan
+            settled = False
+        else:
+            row[f"settle_time.{name}"] = float(t[outside[-1] + 1] - t[0]) if len(outside) else 0.0
+    row["settled"] = bool(settled)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 import math
 
-from rtctl.campaign.metrics import trial_metrics
+from rtctl.campaign.metrics import succeeded, trial_metrics
 from rtctl.campaign.runner import simulate_trial
 from rtctl.campaign.spec import load_campaign
 from rtctl.campaign.summary import format_value
@@ -21,7 +21,7 @@ from rtctl.errors import ConfigError
 
 def rerun(spec: str, index: int, plot: str | None = None, json_path: str | None = None,
           trials: int | None = None) -> int:
-    """Run trial ``index`` of ``spec``; exit code 0 when it balanced, 1 when not."""
+    """Run trial ``index`` of ``spec``; exit code 0 when it met its goal (balanced, settled, completed), 1 when not."""
     campaign = load_campaign(spec)
     stream = expand(campaign, trials if trials is not None else max(campaign.spec.trials, 1))
     if not 0 <= index < len(stream):
@@ -51,4 +51,4 @@ def rerun(spec: str, index: int, plot: str | None = None, json_path: str | None 
 
         plot_results({f"trial {index} {trial.controller}": result}, plot)
         print(f"plot written to {plot}")
-    return 0 if row["balanced"] else 1
+    return 0 if succeeded({"status": "ok", **row}) else 1

@@ -98,11 +98,15 @@ class CampaignSpec:
     seed: int = number(0, minimum=0, doc="seed of the campaign's stream of draws")
     time_limit: float = quantity("s", 300.0, minimum=0.0, exclusive_minimum=True,
                                  doc="wall time after which a trial is stopped and recorded as failed")
-    experiment: str | None = option(None, doc="a scenario of the profile's experiments module (seed 002: '1'..'5')")
+    experiment: str | None = option(None, doc="a scenario of the profile's machine's experiments (quanser-rip: '1'..'5')")
     initial: dict[str, float] = quantity("any", None, doc="fixed initial states over plant.initial")
     disturbances: tuple[Disturbance, ...] = option((), doc="disturbances added to the profile's")
-    references: dict[str, float] = quantity("any", None, doc="state -> reference for the RMS errors (default 0)")
-    balance: Balance = option(Balance())
+    references: dict[str, float] = quantity("any", None, doc="state or input channel -> reference (a setpoint) for "
+                                                             "the RMS errors (states default to 0)")
+    settle: dict[str, float] = quantity("any", None, doc="not a pendulum: state or input channel -> tolerance about "
+                                                         "its reference; a trial settled when each stays within it")
+    balance: Balance | None = option(None, doc="a pendulum: what balanced means (default: the defaults below for "
+                                                "a profile with a balance: watch; none: not a pendulum)")
     parameters: dict[str, Any] = option(None, doc="target -> Draw")
 
 
@@ -126,6 +130,15 @@ class Campaign:
     profile_text: str
     controllers: tuple[str, ...]
     sweeps: tuple[Sweep, ...]
+    #: the balance test (the spec's, else the defaults for a profile with a ``balance:`` watch); None: not a pendulum
+    balance: Balance | None = None
+
+    @property
+    def machine(self):
+        """The profile's :class:`~rtctl.machine.Machine`, or None."""
+        from rtctl.machine import machine_of
+
+        return machine_of(self.profile)
 
     @property
     def disturbances(self) -> tuple[Disturbance, ...]:
@@ -159,29 +172,47 @@ def load_campaign(path: str, overrides: dict[str, Any] | None = None) -> Campaig
         if resolved not in controllers:
             controllers.append(resolved)
     model = plugins.resolve("plant", profile.plant.model, profile.path)
-    if spec.balance.state not in model.state_names:
-        raise converter.error(("balance", "state"), f"a state of {model.model} ({', '.join(model.state_names)})",
-                              spec.balance.state)
-    for key in ("initial", "references"):
-        for state in getattr(spec, key) or {}:
-            if state not in model.state_names:
-                raise converter.error((key, state), f"a state of {model.model} ({', '.join(model.state_names)})",
-                                      state)
+    balance = spec.balance if spec.balance is not None else (Balance() if profile.balance is not None else None)
+    if balance is not None and balance.state not in model.state_names:
+        raise converter.error(("balance", "state"), f"a state of {model.model} ({', '.join(model.state_names)})"
+                              + ("" if spec.balance else " (the default of a profile with a balance: watch)"),
+                              balance.state)
+    for state in spec.initial or {}:
+        if state not in model.state_names:
+            raise converter.error(("initial", state), f"a state of {model.model} ({', '.join(model.state_names)})",
+                                  state)
+    channels = [c.name for c in profile.io.inputs]
+    for key in ("references", "settle"):
+        for name in getattr(spec, key) or {}:
+            if name not in model.state_names and name not in channels:
+                raise converter.error((key, name), f"a state of {model.model} ({', '.join(model.state_names)}) "
+                                      f"or an input channel ({', '.join(channels)})", name)
+    if spec.settle and balance is not None:
+        raise converter.error(("settle",), "no settle: on a pendulum (its goal is balanced)", "<settle with balance>")
+    for name, tolerance in (spec.settle or {}).items():
+        if not tolerance > 0.0:
+            raise converter.error(("settle", name), "a tolerance > 0", tolerance)
     if spec.experiment is not None:
         _check_experiment(profile, spec.experiment, converter)
-    campaign = Campaign(spec, str(path), profile, profile_path.read_text(encoding="utf-8"), tuple(controllers), ())
+    campaign = Campaign(spec, str(path), profile, profile_path.read_text(encoding="utf-8"), tuple(controllers), (),
+                        balance)
     raw = data.get("parameters") or {}
     sweeps = tuple(_sweep(campaign, target, raw[target], converter) for target in raw)
     return dataclasses.replace(campaign, sweeps=sweeps)
 
 
 def _check_experiment(profile: Profile, experiment: str, converter: _Converter) -> None:
-    module = plugins.profile_module(profile, "experiments") if profile.experiments else None
-    if module is None or not hasattr(module, "scenario"):
-        raise converter.error(("experiment",), f"no experiment: {profile.name}'s experiments define no scenario",
+    from rtctl.machine import machine_of
+
+    machine = machine_of(profile)
+    names = list(machine.experiments) if machine is not None else []
+    if experiment in names and machine.scenario(experiment, 1.0) is None:
+        names = []
+    if not names:
+        raise converter.error(("experiment",), f"no experiment: {profile.name}'s machine defines no scenario",
                               experiment)
-    if experiment not in module.EXPERIMENTS:
-        raise converter.error(("experiment",), f"one of {', '.join(module.EXPERIMENTS)}", experiment)
+    if experiment not in names:
+        raise converter.error(("experiment",), f"one of {', '.join(names)}", experiment)
 
 
 def _sweep(campaign: Campaign, target: str, raw: Any, converter: _Converter) -> Sweep:

@@ -1,8 +1,11 @@
 """The end of a campaign: success rate per controller, the worst cases (with the command that reruns one), figures.
 
-A trial succeeds when it ran (``status`` ok) and balanced.  The worst cases
-of a controller are its failed or fallen trials, earliest fall first, then the
-balanced ones with the largest RMS error of the balance state.  Figures (PNG,
+A trial succeeds when it ran (``status`` ok) and balanced (a pendulum),
+settled (a spec with ``settle:``) or completed (any other loop:
+:func:`rtctl.campaign.metrics.succeeded`).  The worst cases of a controller are
+its failed or fallen trials, earliest fall first, then the successful ones
+with the largest RMS error of the headline signal (the balance state, else the
+first referenced signal: :func:`rtctl.campaign.metrics.headline`).  Figures (PNG,
 matplotlib from the ``plot`` extra, imported only here): success rate over
 each swept parameter (grid values as they are, drawn values in equal-width
 bins), one line per controller; and the distributions of the balance state's
@@ -16,9 +19,9 @@ from typing import Any
 
 import numpy as np
 
-from rtctl.campaign.metrics import analogue_outputs
+from rtctl.campaign.metrics import analogue_outputs, headline, succeeded
 from rtctl.campaign.spec import Campaign
-from rtctl.campaign.trials import Trial
+from rtctl.campaign.trials import Trial, setup_of
 
 BINS = 6
 
@@ -31,10 +34,6 @@ def rows_of(table, trials: list[Trial]) -> list[dict[str, Any]]:
     rows = [r for r in table.to_pylist() if r["id"] in wanted]
     unique = {r["id"]: r for r in rows}
     return sorted(unique.values(), key=lambda r: wanted[r["id"]])
-
-
-def succeeded(row: dict) -> bool:
-    return row["status"] == "ok" and bool(row.get("balanced"))
 
 
 def format_value(name: str, value: float | None) -> str:
@@ -50,7 +49,7 @@ def format_value(name: str, value: float | None) -> str:
 
 def table(campaign: Campaign, rows: list[dict], spec_path: str, worst: int = 3) -> str:
     """The summary text: per-controller success, then the worst cases with their rerun command."""
-    balance = f"rms.{campaign.spec.balance.state}"
+    balance = headline(setup_of(campaign))
     lines = [f"{'controller':<20} {'trials':>7} {'success':>8} {'rate':>7} {'failed':>7} "
              f"{'median ' + balance:>26} {'median fell at':>15}"]
     for controller in campaign.controllers:
@@ -60,7 +59,7 @@ def table(campaign: Campaign, rows: list[dict], spec_path: str, worst: int = 3) 
         good = sum(succeeded(r) for r in mine)
         failed = sum(r["status"] == "failed" for r in mine)
         rms = [r[balance] for r in mine if r["status"] == "ok" and r.get(balance) is not None]
-        fell = [r["fell_time"] for r in mine if r["status"] == "ok" and not r.get("balanced")
+        fell = [r["fell_time"] for r in mine if r["status"] == "ok" and not succeeded(r)
                 and r.get("fell_time") is not None and not math.isnan(r["fell_time"])]
         lines.append(f"{controller:<20} {len(mine):>7} {good:>8} {100.0 * good / len(mine):>6.1f}% {failed:>7} "
                      f"{format_value(balance, float(np.median(rms)) if rms else None):>26} "
@@ -71,10 +70,11 @@ def table(campaign: Campaign, rows: list[dict], spec_path: str, worst: int = 3) 
         for row in worst_cases([r for r in rows if r["controller"] == controller], balance, worst):
             if row["status"] == "failed":
                 verdict = f"FAILED: {row['reason']}"
-            elif not row.get("balanced"):
-                verdict = f"fell at {row['fell_time']:.3f} s" + (f" ({row['fault']})" if row.get("fault") else "")
+            elif not succeeded(row):
+                verdict = _failure(row)
             else:
-                verdict = f"balanced, {balance} {format_value(balance, row[balance])}"
+                goal = next(g for g in ("balanced", "settled", "completed") if row.get(g) is not None)
+                verdict = f"{goal}, {balance} {format_value(balance, row.get(balance))}"
             values = ", ".join(f"{p} = {format_value(p, row.get(p))}" for p in params)
             lines.append(f"  {controller} trial {row['index']} (seed {row['seed']}): {verdict}; {values}")
             lines.append(f"    rtctl sim --campaign {spec_path} --trial {row['index']} --plot trial-{row['index']}.png")
@@ -85,11 +85,23 @@ def worst_cases(rows: list[dict], balance: str, count: int) -> list[dict]:
     def badness(row):
         if row["status"] == "failed":
             return (0, 0.0)
-        if not row.get("balanced"):
+        if not succeeded(row):
             fell = row.get("fell_time")
             return (1, fell if fell is not None and not math.isnan(fell) else 0.0)
         return (2, -(row.get(balance) or 0.0))
     return sorted(rows, key=badness)[:count]
+
+
+def _failure(row: dict) -> str:
+    """Why a trial that ran did not succeed: it fell, faulted, did not settle or stopped short."""
+    fault = f" ({row['fault']})" if row.get("fault") else ""
+    if row.get("balanced") is not None:
+        return f"fell at {row['fell_time']:.3f} s{fault}"
+    if row.get("completed") and row.get("settled") is False:
+        late = [k.removeprefix("settle_time.") for k, v in row.items()
+                if k.startswith("settle_time.") and v is not None and math.isnan(v)]
+        return f"did not settle ({', '.join(late)})"
+    return f"did not complete{fault}"
 
 
 def figures(campaign: Campaign, rows: list[dict], prefix: str) -> list[str]:
@@ -123,7 +135,7 @@ def figures(campaign: Campaign, rows: list[dict], prefix: str) -> list[str]:
         fig.savefig(path, dpi=100)
         plt.close(fig)
         written.append(path)
-    names = [f"rms.{campaign.spec.balance.state}"] + [f"peak.{c.name}" for c in analogue_outputs(campaign.profile)]
+    names = [headline(setup_of(campaign))] + [f"peak.{c.name}" for c in analogue_outputs(campaign.profile)]
     fig, axes = plt.subplots(1, len(names), figsize=(4.2 * len(names), 3.4), squeeze=False)
     for ax, name in zip(axes[0], names):
         for controller in campaign.controllers:

@@ -42,8 +42,9 @@ class Setup:
     initial: tuple[tuple[str, float], ...]
     disturbances: tuple[Disturbance, ...]
     experiment: str | None
-    balance: Balance
+    balance: Balance | None
     references: tuple[tuple[str, float], ...]
+    settle: tuple[tuple[str, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -75,17 +76,21 @@ def setup_of(campaign: Campaign) -> Setup:
     initial = dict(spec.initial or {})
     disturbances = campaign.disturbances
     if spec.experiment is not None:
-        from rtctl import plugins
-
-        scene = plugins.profile_module(campaign.profile, "experiments").scenario(spec.experiment, spec.duration)
-        initial.setdefault("pendulum_angle", scene.initial_tilt)
+        scene = campaign.machine.scenario(spec.experiment, spec.duration)
+        for state, value in scene.initial.items():
+            initial.setdefault(state, value)
         disturbances += tuple(scene.disturbances)
+    balance = campaign.balance
+    settle = tuple(sorted((spec.settle or {}).items()))
     fixed = {"duration": spec.duration, "initial": sorted(initial.items()), "experiment": spec.experiment,
              "disturbances": [dataclasses.asdict(d) for d in disturbances],
-             "balance": dataclasses.asdict(spec.balance), "references": sorted((spec.references or {}).items())}
+             "balance": dataclasses.asdict(balance) if balance is not None else None,
+             "references": sorted((spec.references or {}).items())}
+    if settle:
+        fixed["settle"] = settle
     key = hashlib.sha256((campaign.profile_text + json.dumps(fixed, default=repr)).encode()).hexdigest()[:16]
     return Setup(key, campaign.profile, spec.duration, spec.time_limit, tuple(sorted(initial.items())),
-                 disturbances, spec.experiment, spec.balance, tuple(sorted((spec.references or {}).items())))
+                 disturbances, spec.experiment, balance, tuple(sorted((spec.references or {}).items())), settle)
 
 
 def nominal(setup: Setup, controller: str, target: str) -> float:

@@ -1,11 +1,11 @@
-"""``rtctl design --profile NAME [--json]``: the design behind a profile's controllers."""
+"""``rtctl design --profile NAME [--json]``: the design behind a profile's controllers (its machine's report)."""
 
 from __future__ import annotations
 
 import argparse
 import json
 
-from rtctl import plugins
+from rtctl.machine import require_machine
 from rtctl.profile.loader import load_profile
 
 
@@ -16,7 +16,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     profile = load_profile(args.profile)
-    module = plugins.profile_module(profile, "design")
-    report = module.report(profile)
-    print(json.dumps(report, indent=2, default=float) if args.json else module.format_report(report))
+    machine = require_machine(profile, "rtctl design (its machine's design report)")
+    report = machine.report(profile)
+    print(json.dumps(report, indent=2, default=float) if args.json else machine.format_report(report))
     return 0

@@ -5,8 +5,8 @@ program's outputs), ``STEM-trace.png`` (region, orders, MV ... when the
 program traces any) and ``STEM-scan.png`` (per-cycle wake-up latency and
 program time when recorded), with the profile's disturbances shaded, and
 prints a metrics table per signal.  When the log's header names an
-experiment and the profile's experiments module defines
-``log_report(data, info) -> str``, its table is printed too.
+experiment and the profile's machine has a table for it (``log_report`` of
+:mod:`rtctl.machine`), that table is printed too.
 
 Before the tables: how the run ended (stopped and why, or the fault and its
 reason, from the end marker), what the drive was sent (cycles ok, held,
@@ -18,7 +18,6 @@ line and exit 2.
 from __future__ import annotations
 
 import argparse
-import importlib
 import math
 import os
 
@@ -95,24 +94,22 @@ def format_metrics(data, info) -> str:
 
 
 def experiment_table(data, info) -> str | None:
-    """The experiments module's table for this log, when the header names an experiment it knows."""
+    """The machine's table for this log, when the header names an experiment it knows."""
     experiment, profile_name = info.get("experiment"), info.get("profile")
     if not isinstance(experiment, str) or not isinstance(profile_name, str) or not experiment or not profile_name:
         return None
+    from rtctl.machine import machine_of
     from rtctl.profile.loader import load_profile
 
     try:
         profile = load_profile(profile_name)
+        machine = machine_of(profile)
     except ConfigError:
         return None
-    if not profile.experiments:
-        return None
-    module = importlib.import_module(f"rtctl.experiments.{profile.experiments}")
-    log_report = getattr(module, "log_report", None)
-    if log_report is None:
+    if machine is None:
         return None
     try:
-        return log_report(data, info)
+        return machine.log_report(data, info)
     except (KeyError, ValueError, IndexError) as exc:  # a log without the columns the experiment's table needs
         return f"{experiment}: no table from this log ({type(exc).__name__}: {exc})"
 

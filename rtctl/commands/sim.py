@@ -1,8 +1,8 @@
-"""``rtctl sim --profile NAME --experiment E``: a seed's experiments on the simulated clock.
+"""``rtctl sim --profile NAME --experiment E``: a machine's experiments on the simulated clock.
 
-The experiments live in ``rtctl.experiments.<profile.experiments>``; this
-command finds them, runs the one asked for (or ``--all``), prints the table and
-optionally JSON and a plot.
+The experiments are the profile's machine's (``machine:``, the contract of
+:mod:`rtctl.machine`); this command asks it for them, runs the one asked for
+(or ``--all``), prints the table and optionally JSON and a plot.
 """
 
 from __future__ import annotations
@@ -11,10 +11,9 @@ import argparse
 import json
 import sys
 
-from rtctl import plugins
 from rtctl.commands.arguments import check_writable, seconds
 from rtctl.errors import ConfigError
-from rtctl.machine import SimOptions
+from rtctl.machine import SimOptions, require_machine
 from rtctl.log.progress import Progress
 from rtctl.profile.loader import load_profile, read_override
 
@@ -56,19 +55,22 @@ def main(args: argparse.Namespace) -> int:
 
 def _run(args: argparse.Namespace) -> int:
     profile = load_profile(args.profile, read_override(args.override) if args.override else None)
-    module = plugins.profile_module(profile, "experiments")
+    machine = require_machine(profile, "rtctl sim (its machine's experiments)")
+    experiments = machine.experiments
+    if not experiments:
+        raise ConfigError(f"{profile.path}: machine {machine.name!r} has no experiments")
     if args.list:
-        for name, text in module.EXPERIMENTS.items():
+        for name, text in experiments.items():
             print(f"{name:<20} {text}")
         return 0
     if args.all:
-        names = list(module.EXPERIMENTS)
+        names = list(experiments)
     elif args.experiment:
-        if args.experiment not in module.EXPERIMENTS:
-            raise ConfigError(f"--experiment {args.experiment!r}: {profile.name} has {', '.join(module.EXPERIMENTS)}")
+        if args.experiment not in experiments:
+            raise ConfigError(f"--experiment {args.experiment!r}: {profile.name} has {', '.join(experiments)}")
         names = [args.experiment]
     else:
-        names = [next(iter(module.EXPERIMENTS))]
+        names = [next(iter(experiments))]
     if args.controller:
         for name in args.controller:
             profile.controller_config(name)
@@ -76,7 +78,7 @@ def _run(args: argparse.Namespace) -> int:
     for name in names:
         progress = Progress(label=name, stream=sys.stderr)
         options = SimOptions(seed=args.seed, duration=args.duration, progress=progress)
-        result = module.run(profile, name, args.controller, options)
+        result = machine.run(profile, name, args.controller, options)
         progress.close()
         print(result.title)
         print(result.text)

@@ -1,7 +1,8 @@
-"""``rtctl tune --profile quanser-rip --controller afo-lqr``: seed 002's parameter search in simulation.
+"""``rtctl tune --profile quanser-rip --controller afo-lqr``: the machine's tuning procedure in simulation.
 
-See :mod:`rtctl.machines.quanser_rip.tuning` for the cost, the bounds and the search.  The
-result is written as a profile override (``--output FILE``): a YAML mapping
+The procedure is the profile's machine's (the ``tune`` hook of
+:mod:`rtctl.machine`; quanser-rip's is seed 002's search, section II-C, see
+:mod:`rtctl.machines.quanser_rip.tuning`).  The result is written as a profile override (``--output FILE``): a YAML mapping
 ``controllers: {NAME: {params: {...}}}`` that ``load_profile(name,
 overrides=...)`` merges over the profile.
 """
@@ -16,12 +17,13 @@ import yaml
 from rtctl.commands.arguments import seconds
 from rtctl.errors import ConfigError
 from rtctl.log.progress import Progress
+from rtctl.machine import TuneOptions, require_machine
 from rtctl.profile.loader import load_profile
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--profile", required=True)
-    parser.add_argument("--controller", required=True, help="controller to tune (kind lqr, fo-lqr or afo-lqr)")
+    parser.add_argument("--controller", required=True, help="controller to tune (quanser-rip: kind lqr, fo-lqr or afo-lqr)")
     parser.add_argument("--max-trials", type=int, default=30, help="k_max, trials in all (seed: 30)")
     parser.add_argument("--threshold", type=float,
                         help="stop when J_e,min reaches this (default: 0.01 x the initial cost, as the seed)")
@@ -40,38 +42,28 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from rtctl.campaign.engine import Engine
-    from rtctl.machines.quanser_rip.tuning import SEARCHED, SEED_START, tune
 
     profile = load_profile(args.profile)
-    config = profile.controller_config(args.controller)
-    if config.kind not in SEARCHED:
-        raise ConfigError(f"--controller {args.controller!r}: expected a controller of kind "
-                          f"{', '.join(SEARCHED)}, found kind {config.kind!r}")
+    profile.controller_config(args.controller)
+    machine = require_machine(profile, "rtctl tune (its machine's tuning procedure)")
     if args.max_trials < 1 or (args.workers is not None and args.workers < 1):
         raise ConfigError("--max-trials and --workers: expected >= 1")
-    p = config.params
-    current = dict(zip(("q_alpha", "q_theta", "q_alpha_rate", "q_theta_rate"), p.state_weights),
-                   input_weight=p.input_weight, arm_order=p.arm_order, pendulum_order=p.pendulum_order,
-                   arm_order_rate=p.arm_order_rate, pendulum_order_rate=p.pendulum_order_rate)
-    start = dict(current)
-    if args.start == "seed":
-        start.update(SEED_START)
     bar = Progress(label=f"tune {args.controller}", stream=sys.stderr)
 
     def progress(done: int, total: int, best: float) -> None:
-        bar.label = f"tune {args.controller} J_e,min {best:.6g}"
+        bar.label = f"tune {args.controller} best cost {best:.6g}"
         bar(done, total)
 
     with Engine(scheduler=args.scheduler, workers=args.workers or 2, inline=args.inline) as engine:
-        workers = args.workers or (engine.parallelism if args.scheduler else 2)
-        result = tune(profile.path, args.controller, config.kind, start, max_trials=args.max_trials,
-                      threshold=args.threshold, seed=args.seed, workers=workers, duration=args.duration,
-                      error_unit=args.error_unit, progress=progress, engine=engine)
+        options = TuneOptions(max_trials=args.max_trials, threshold=args.threshold, start=args.start,
+                              duration=args.duration, error_unit=args.error_unit, seed=args.seed,
+                              workers=args.workers or (engine.parallelism if args.scheduler else 2),
+                              progress=progress)
+        outcome = machine.tune(profile, args.controller, options, engine)
     bar.close()
-    text = yaml.safe_dump(result.override(), sort_keys=False)
+    text = yaml.safe_dump(outcome.override, sort_keys=False)
     summary = (f"# rtctl tune --profile {profile.name} --controller {args.controller} --seed {args.seed}: "
-               f"{result.trials} trials, J_e {result.initial_cost:.6g} -> {result.best_cost:.6g} "
-               f"(threshold {result.threshold:.6g}, stopped by {result.stopped_by})\n")
+               f"{outcome.summary}\n")
     if args.output:
         with open(args.output, "w", encoding="utf-8") as handle:
             handle.write(summary + text)

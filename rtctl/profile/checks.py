@@ -4,16 +4,14 @@ The loader runs these after converting every field, so a profile that loads
 has: at least one input and one output channel; scaling ranges that are not
 empty; output limits in order; every ``safe`` value inside its channel's
 limits; reconnect back-off bounds in order; an overvoltage rule whose
-continuous limit is below its peak; HMI ranges in order; ``experiments`` and
-``design`` naming modules that exist.  Each failure is one
+continuous limit is below its peak; HMI ranges in order; ``machine`` naming a machine that
+resolves (:mod:`rtctl.plugins`, kind ``machine``).  Each failure is one
 line naming the key path (``error(keypath, expected, found)`` adds the file
 and line).
 """
 
 from __future__ import annotations
 
-import importlib
-import pkgutil
 from collections.abc import Callable
 from typing import Any
 
@@ -38,21 +36,18 @@ def check_profile(profile: Profile, error: ErrorFactory) -> None:
         if disturbance.end is not None and disturbance.end < disturbance.start:
             raise error(("plant", "disturbances", i, "end"), f"a time >= start ({disturbance.start:g} s)",
                         disturbance.end)
-    for kind in ("experiments", "design"):
-        name = getattr(profile, kind)
-        if name is not None and name not in _modules(kind):
-            raise error((kind,), f"a module under rtctl.{kind} ({', '.join(_modules(kind))})", name)
+    if profile.machine is not None:
+        from rtctl import plugins
+
+        try:
+            plugins.resolve("machine", profile.machine, profile.path)
+        except plugins.PluginError as exc:
+            raise error(("machine",), "a machine that resolves", f"<{exc}>") from None
     if profile.hmi is not None:
         for i, register in enumerate(profile.hmi.registers):
             if register.minimum is not None and register.maximum is not None and register.minimum > register.maximum:
                 raise error(("hmi", "registers", i, "maximum"), f"a value >= minimum ({register.minimum:g})",
                             register.maximum)
-
-
-def _modules(kind: str) -> list[str]:
-    """The modules of ``rtctl.<kind>`` (found without importing them)."""
-    package = importlib.import_module(f"rtctl.{kind}")
-    return sorted(m.name for m in pkgutil.iter_modules(package.__path__))
 
 
 def _check_channel(channel, keypath: tuple, error: ErrorFactory) -> None:

@@ -248,8 +248,9 @@ class Profile:
     io: IOConfig = option()
     controller: str = option(doc="default controller, a key of controllers")
     controllers: dict[str, ControllerConfig] = option()
-    experiments: str | None = option(None, doc="module under rtctl.experiments with this machine's experiments")
-    design: str | None = option(None, doc="module under rtctl.design with this machine's design report")
+    machine: str | None = option(None, doc="the machine: an rtctl.machines entry point or a module:attribute / "
+                                          "./file.py:attribute reference (its experiments, design report, "
+                                          "campaign metrics; rtctl.machine)")
     hmi: HmiConfig | None = option(None, doc="the runtime's Modbus TCP server; none = no server")
     log: LogConfig = option(LogConfig(), doc="data logging with --log FILE")
     status: tuple[StatusField, ...] = option((), doc="the live status line's figures; empty = the program's status()")

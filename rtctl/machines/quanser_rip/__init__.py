@@ -1,1 +1,77 @@
-"""The quanser_rip machine."""
+"""Seed 002's Quanser rotary inverted pendulum at 1 kHz: the ``quanser-rip`` machine.
+
+What is here, one module each:
+
+``rotary_pendulum``   the plant model (entry point ``rotary-pendulum``)
+``design``            ``rtctl design``: LQR, FO-LQR and AFO-LQR gains, the Oustaloup filters, the
+                      velocity estimator's Kalman gain
+``experiments``       ``rtctl sim``: experiments 1-5 and Table III's KBMs; their scenarios are
+                      what a campaign's ``experiment:`` names
+``tuning``            ``rtctl tune``: the seed's parameter search (section II-C)
+``campaign_metrics``  the KBMs of a campaign trial
+
+The controllers themselves are general (:mod:`rtctl.control.folqr`,
+:mod:`rtctl.control.fractional`, :mod:`rtctl.control.estimators`).  Its
+profile is ``firmware_profiles/quanser-rip.yaml`` (:data:`PROFILE`), its
+campaign ``campaigns/quanser-rip-friction-latency.yaml`` (:data:`CAMPAIGNS`).
+"""
+
+from __future__ import annotations
+
+from rtctl.machine import Machine, Scenario
+
+PROFILE = "quanser-rip"
+CAMPAIGNS = ("campaigns/quanser-rip-friction-latency.yaml",)
+
+
+class QuanserRip(Machine):
+    """Seed 002 rotary inverted pendulum: (A)FO-LQR, experiments 1-5 with their KBMs, the seed's tuning."""
+
+    name = "quanser-rip"
+    summary = __doc__.splitlines()[0]
+
+    @property
+    def experiments(self):
+        from rtctl.machines.quanser_rip import experiments
+
+        return experiments.EXPERIMENTS
+
+    def run(self, profile, name, controllers, options):
+        from rtctl.machines.quanser_rip import experiments
+
+        return experiments.run(profile, name, controllers, options)
+
+    def scenario(self, name, duration):
+        from rtctl.machines.quanser_rip import experiments
+
+        scene = experiments.scenario(name, duration)
+        return Scenario(initial={"pendulum_angle": scene.initial_tilt}, disturbances=tuple(scene.disturbances))
+
+    def report(self, profile):
+        from rtctl.machines.quanser_rip import design
+
+        return design.report(profile)
+
+    def format_report(self, report):
+        from rtctl.machines.quanser_rip import design
+
+        return design.format_report(report)
+
+    def metric_columns(self, profile):
+        from rtctl.machines.quanser_rip import campaign_metrics
+
+        return campaign_metrics.COLUMNS
+
+    def trial_metrics(self, result, setup, controller):
+        from rtctl.machines.quanser_rip import campaign_metrics
+
+        return campaign_metrics.trial_metrics(result, setup, controller)
+
+    def tune(self, profile, controller, options, engine):
+        from rtctl.machines.quanser_rip import tuning
+
+        return tuning.tune_profile(profile, controller, options, engine)
+
+
+#: the entry point of ``rtctl.machines``
+machine = QuanserRip()

@@ -167,3 +167,30 @@ def tune(profile_name: str, controller: str, kind: str, start: dict[str, float],
             step *= 0.5
     result.stopped_by = "threshold" if result.best_cost <= limit else "k_max"
     return result
+
+
+def tune_profile(profile, controller: str, options, engine: Engine):
+    """``rtctl tune``'s call (the machine contract): search ``controller`` of ``profile`` from ``options.start``.
+
+    Returns a :class:`~rtctl.machine.TuningOutcome` with the override and a line about the search.
+    """
+    from rtctl.errors import ConfigError
+    from rtctl.machine import TuningOutcome
+
+    config = profile.controller_config(controller)
+    if config.kind not in SEARCHED:
+        raise ConfigError(f"--controller {controller!r}: expected a controller of kind "
+                          f"{', '.join(SEARCHED)}, found kind {config.kind!r}")
+    p = config.params
+    start = dict(zip(WEIGHTS, p.state_weights), input_weight=p.input_weight, arm_order=p.arm_order,
+                 pendulum_order=p.pendulum_order, arm_order_rate=p.arm_order_rate,
+                 pendulum_order_rate=p.pendulum_order_rate)
+    if options.start == "seed":
+        start.update(SEED_START)
+    result = tune(profile.path, controller, config.kind, start, max_trials=options.max_trials,
+                  threshold=options.threshold, seed=options.seed, workers=options.workers,
+                  duration=options.duration, error_unit=options.error_unit, progress=options.progress,
+                  engine=engine)
+    return TuningOutcome(result.override(), f"{result.trials} trials, J_e {result.initial_cost:.6g} -> "
+                                            f"{result.best_cost:.6g} (threshold {result.threshold:.6g}, "
+                                            f"stopped by {result.stopped_by})")
