@@ -10,7 +10,7 @@ import pytest
 import scipy.linalg
 
 from rtctl.synthesis import checks
-from rtctl.machines.cp1h_cart import design as seed000
+from rtctl.machines.cp1h_cart import design_model as seed000
 from rtctl.synthesis.lqr import dlqr, lqr
 from rtctl.errors import ConfigError, DesignError
 from rtctl.profile.loader import load_profile

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from rtctl.control.pid190 import words_from_gains
-from rtctl.machines.cp1h_cart import design as seed000
+from rtctl.machines.cp1h_cart import design, design_model as seed000
 from rtctl.synthesis.lqr import lqr
 from rtctl.profile.loader import load_profile
 
@@ -18,7 +18,7 @@ def profile():
 
 @pytest.fixture(scope="module")
 def report(profile):
-    return seed000.report(profile)
+    return design.report(profile)
 
 
 def test_error_model_matches_the_plant_linearisation_substituted(profile):
@@ -115,5 +115,5 @@ def test_no_gear_lets_a_table_ii_set_stand(report):
 
 def test_report_is_json_and_formats(report):
     json.dumps(report, default=float)
-    text = seed000.format_report(report)
+    text = design.format_report(report)
     assert "DISAGREE" in text and "rank 4 of 5" in text and "angle loop" in text and "Two-loop design" in text

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from rtctl.control import plc_cart, plc_inputs
+from rtctl.machines.cp1h_cart import plc_cart, plc_inputs
 from rtctl.control.zoning import INVERTED, PENDULUM
 from rtctl.errors import ConfigError
 from rtctl.machines.cp1h_cart.cart_outcomes import HANGING, hold_outcome
