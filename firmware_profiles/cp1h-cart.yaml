@@ -1,6 +1,6 @@
 # Seed 000's cart-pole: Omron CP1H PLC, R88D-KP pulse-train servo, belt-driven cart.
 # Masses and lengths from seed 000 Table I; drive and sensor figures are assumptions,
-# documented in rtctl/plant/servo_cart_pole.py.
+# documented in rtctl/machines/cp1h_cart/servo_cart_pole.py.
 name: cp1h-cart
 description: Seed 000 cart-pole, CP1H pulse train to an R88D-KP servo, 10 ms PID(190) scan
 source: "seed 000 (Omron CP1H + R88D-KP cart-pole), Table I; drive figures assumed"

@@ -7,7 +7,8 @@ package is internal and may change in any release (docs/extending.md).
 
 A user's package registers its plugins through the entry-point groups
 ``rtctl.plants``, ``rtctl.programs``, ``rtctl.transports`` and
-``rtctl.machines``, or a profile names them as ``module:attribute`` or
+``rtctl.machines`` (a :class:`Machine`: its experiments, design report and
+campaign metrics, :mod:`rtctl.machine`), or a profile names them as ``module:attribute`` or
 ``./file.py:attribute`` (:mod:`rtctl.plugins`).
 
 Heavier parts (``blocks``, ``testing``) are imported on first use, so a
@@ -22,6 +23,7 @@ from typing import Any
 from rtctl.control.program import Program
 from rtctl.errors import ConfigError, DesignError, RtctlError, TransportError
 from rtctl.image import ProcessImage
+from rtctl.machine import ExperimentResult, Machine, Scenario, SimOptions, TuneOptions, TuningOutcome
 from rtctl.plant.model import PlantModel, integrate, rk4_step
 from rtctl.profile.fields import number, option, quantity
 from rtctl.transports.base import Status, Transport
@@ -34,9 +36,9 @@ API_VERSION = "1.0"
 _LAZY = {"blocks": "rtctl.blocks", "testing": "rtctl.testing", "plugins": "rtctl.plugins"}
 
 __all__ = [
-    "API_VERSION", "ConfigError", "DesignError", "PlantModel", "ProcessImage", "Program", "RtctlError",
-    "Status", "Transport", "TransportError", "UNITS", "integrate", "number", "option", "parse_quantity",
-    "quantity", "rk4_step", *_LAZY,
+    "API_VERSION", "ConfigError", "DesignError", "ExperimentResult", "Machine", "PlantModel", "ProcessImage",
+    "Program", "RtctlError", "Scenario", "SimOptions", "Status", "Transport", "TransportError", "TuneOptions",
+    "TuningOutcome", "UNITS", "integrate", "number", "option", "parse_quantity", "quantity", "rk4_step", *_LAZY,
 ]
 
 

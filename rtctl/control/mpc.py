@@ -117,18 +117,6 @@ class MpcDesign:
         return len(self.input_steps) + 2 * len(self.angle_steps)
 
 
-def discretise(A: np.ndarray, B: np.ndarray, Ts: float) -> tuple[np.ndarray, np.ndarray]:
-    """Zero-order-hold ``(Ad, Bd)`` by the matrix exponential of ``[[A, B], [0, 0]] Ts``."""
-    import scipy.linalg
-
-    n, m = B.shape
-    M = np.zeros((n + m, n + m))
-    M[:n, :n] = A
-    M[:n, n:] = B
-    E = scipy.linalg.expm(M * Ts)
-    return E[:n, :n], E[:n, n:]
-
-
 def constraint_steps(horizon: int, points: int, first: int) -> np.ndarray:
     """``points`` steps in ``[first, horizon - 1 + first]`` spaced quadratically (dense early)."""
     last = horizon - 1 + first
@@ -154,6 +142,7 @@ def estimate_solve_time(rows: int, variables: int) -> float:
 
 def design(params: Params, A: np.ndarray, B: np.ndarray, scan_period: float | None = None) -> MpcDesign:
     """Build the prediction, cost and constraint matrices; ConfigError for an unusable set-up."""
+    from rtctl.synthesis.discretise import zero_order_hold
     from rtctl.synthesis.lqr import controllability_rank, dlqr
 
     Ph, Ch, Ts = int(params.prediction_horizon), int(params.control_horizon), float(params.sampling_period)
@@ -181,7 +170,7 @@ def design(params: Params, A: np.ndarray, B: np.ndarray, scan_period: float | No
                           f"{estimate * 1e6:.0f} us per scan, over solve_time_budget {budget * 1e6:.0f} us; "
                           f"lower control_horizon or constraint_points")
 
-    Ad, Bd = discretise(A, B, Ts)
+    Ad, Bd = zero_order_hold(A, B, Ts)
     w_x, w_theta = params.output_weights
     if w_x < 0.0 or w_theta < 0.0:
         raise ConfigError(f"mpc: output_weights must be >= 0, got {list(params.output_weights)}")

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from rtctl.control import mpc
+from rtctl.synthesis.discretise import zero_order_hold
 from rtctl.errors import ConfigError
 from rtctl.machines.gobilda_cart.motor_cart_pole import MotorCartPole
 from rtctl.profile.loader import load_profile
@@ -31,7 +32,7 @@ def test_cost_is_lqr_cost_plus_weighted_moves(model):
     A, B = model
     params = mpc.Params(prediction_horizon=300, control_horizon=5)
     plan = mpc.design(params, A, B)
-    Ad, Bd = mpc.discretise(A, B, params.sampling_period)
+    Ad, Bd = zero_order_hold(A, B, params.sampling_period)
     import scipy.linalg
     Ts = params.sampling_period
     Q = np.diag([Ts, Ts, 0.0, 0.0])
@@ -55,7 +56,7 @@ def test_constraint_rows_predict_the_angle_and_input(model):
     A, B = model
     params = mpc.Params(prediction_horizon=300, control_horizon=5, constraint_points=10)
     plan = mpc.design(params, A, B)
-    Ad, Bd = mpc.discretise(A, B, params.sampling_period)
+    Ad, Bd = zero_order_hold(A, B, params.sampling_period)
     e0 = np.array([-0.5, 0.01, 0.0, 0.2])
     v = np.array([3.0, -2.0, 1.0, 0.5, -0.5])
     e, thetas, inputs = e0.copy(), [], []

@@ -19,7 +19,7 @@ campaigns ``campaigns/cp1h-cart-*.yaml`` (:data:`CAMPAIGNS`).
 
 from __future__ import annotations
 
-from rtctl.machine import Machine
+from rtctl.api import Machine
 
 #: the profile of this machine (a name on the profile search path)
 PROFILE = "cp1h-cart"

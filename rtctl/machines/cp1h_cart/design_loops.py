@@ -20,6 +20,7 @@ from rtctl.errors import ConfigError
 from rtctl.machines.cp1h_cart.design_model import TABLE_II, TWO_LOOP_CONTROLLER, TWO_LOOP_Q, TWO_LOOP_R
 from rtctl.machines.cp1h_cart.plc_flow import INVERTED, Params as PlcParams, loop_scaling
 from rtctl.profile.schema import Profile
+from rtctl.synthesis.discretise import zero_order_hold
 from rtctl.synthesis.lqr import lqr
 
 
@@ -100,7 +101,7 @@ def _two_loop_discrete(profile: Profile, K: np.ndarray, h: float) -> dict[str, A
     B = B / plant.speed_per_hz  # input: commanded speed, m/s
     n = A.shape[0]
     Ad = scipy.linalg.expm(A * h)
-    Bd = _zoh_b(A, B, h)
+    Bd = zero_order_hold(A, B, h)[1]
     # augmented state [plant (x, θ, ẋ, θ̇), s] with s = K1 ∫x + K3 ∫θ, the one integral combination that acts
     # (the other is a neutral mode at z = 1 that moves nothing); V = s + K2 x + K4 θ, rectangle integration
     F = np.zeros((n + 1, n + 1))
@@ -113,13 +114,6 @@ def _two_loop_discrete(profile: Profile, K: np.ndarray, h: float) -> dict[str, A
     closed = F + G @ gain
     radius = float(np.max(np.abs(np.linalg.eigvals(closed))))
     return {"spectral_radius": radius, "stable": radius < 1.0}
-
-
-def _zoh_b(A: np.ndarray, B: np.ndarray, h: float) -> np.ndarray:
-    n = A.shape[0]
-    M = np.zeros((n + 1, n + 1))
-    M[:n, :n], M[:n, n:] = A, B
-    return scipy.linalg.expm(M * h)[:n, n:]
 
 
 def plc_words(pid: dict[str, float], params: PlcParams, profile: Profile) -> dict[str, Any]:

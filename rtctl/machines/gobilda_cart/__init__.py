@@ -17,7 +17,7 @@ The controllers themselves are general (:mod:`rtctl.control.cart_lqr`,
 
 from __future__ import annotations
 
-from rtctl.machine import Machine
+from rtctl.api import Machine
 
 PROFILE = "gobilda-cart"
 CAMPAIGNS = ("campaigns/gobilda-cart-motor-error.yaml",)

@@ -18,7 +18,7 @@ campaign ``campaigns/quanser-rip-friction-latency.yaml`` (:data:`CAMPAIGNS`).
 
 from __future__ import annotations
 
-from rtctl.machine import Machine, Scenario
+from rtctl.api import Machine, Scenario
 
 PROFILE = "quanser-rip"
 CAMPAIGNS = ("campaigns/quanser-rip-friction-latency.yaml",)
