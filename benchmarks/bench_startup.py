@@ -9,7 +9,9 @@ variants (so load from other jobs spreads over all of them):
   which pulls scipy.stats, and scipy.linalg); needs the ``test`` extra;
 - ``baseline-tree`` (with ``--baseline-tree DIR``): the same command from
   another source tree (e.g. the previous release, ``git archive v0 | tar -x
-  -C DIR``) run by the same interpreter;
+  -C DIR``, with the ``rtctl.egg-info`` of that tree's editable install copied
+  in, so its own entry points are found) run by the same interpreter, on that
+  tree's own profiles;
 - ``python -c pass`` and ``import numpy``: the floor every variant pays.
 
 Prints the median wall time per command and variant and the ratio to
@@ -66,7 +68,9 @@ def measure(rounds: int, baseline_tree: Path | None) -> dict[str, dict[str, floa
     if _has_filterpy():
         variants["eager"] = lambda args: (_cli(args, EAGER), here, env)
     if baseline_tree is not None:
-        tree_env = dict(env, PYTHONPATH=str(baseline_tree))
+        # the tree's own profiles (their format may differ) and its own entry points: a checkout with the
+        # rtctl.egg-info of its own `pip install -e`, found on PYTHONPATH before this venv's rtctl
+        tree_env = dict(env, PYTHONPATH=str(baseline_tree), RTCTL_PROFILES=str(baseline_tree / "firmware_profiles"))
         variants["baseline-tree"] = lambda args: (_cli(args), baseline_tree, tree_env)
     samples: dict[str, dict[str, list[float]]] = {name: {} for name in (*COMMANDS, *FLOORS)}
     for argv, cwd, e in [v(a) for a in COMMANDS.values() for v in variants.values()]:
