@@ -159,7 +159,7 @@ class BlockDiagram(PlantModel):
 
     def linear_model(self) -> tuple[np.ndarray, np.ndarray]:
         """(A, B) about the zero state and input, for design; refused with a dead time or a rate limiter."""
-        from rtctl.plant.linearise import jacobian
+        from rtctl.synthesis.linearise import jacobian
 
         sampled = [b.name for b in self.params.blocks if b.type in ("dead_time", "rate_limit")]
         if sampled:

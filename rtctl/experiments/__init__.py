@@ -1,1 +1,0 @@
-"""The seeds' scenarios and their metric tables, one module per machine (``profile.experiments``)."""
