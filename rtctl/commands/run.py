@@ -18,6 +18,7 @@ from rtctl.errors import ConfigError, RuntimeFault
 from rtctl.log.status import LiveStatus, StatusFigures
 from rtctl.log.verdict import BalanceVerdict
 from rtctl.profile.loader import load_profile, merge_overrides, read_override
+from rtctl.retain.store import RetainStore
 from rtctl.scan.lifecycle import State
 from rtctl.commands.arguments import check_writable, seconds
 from rtctl.log.fileformat import format_of
@@ -44,6 +45,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--log", metavar="FILE", help="record every cycle to FILE (.csv or .rlog)")
     parser.add_argument("--no-hmi", action="store_true",
                         help="do not start the profile's Modbus TCP (HMI) server (never started with --fast)")
+    parser.add_argument("--no-retain", action="store_true",
+                        help="neither read nor write the profile's retain file (start from the profile's values)")
     parser.add_argument("--web", metavar="[HOST:]PORT", type=_web_address,
                         help="serve the web dashboard (default host: the profile's web.bind, else 127.0.0.1)")
 
@@ -73,6 +76,9 @@ def main(args: argparse.Namespace) -> int:
                         sim_options=sim_options)
     program, transport = checked.program, checked.transport
     warnings: list[str] = []
+    retain = RetainStore.for_run(profile, args.controller or profile.controller, program, enabled=not args.no_retain,
+                                 write=not args.fast, say=_say)
+    retained = retain.restore(program) if retain is not None else None
 
     def warn(message: str) -> None:
         warnings.append(message)
@@ -85,7 +91,10 @@ def main(args: argparse.Namespace) -> int:
         verdict = BalanceVerdict.for_profile(profile)
         housekeepers = _housekeepers(profile, args) + ([verdict] if verdict else [])
         executor = build_executor(profile, program, transport, simulated=args.fast, duration_s=args.duration,
-                                  realtime=not args.no_rt, warn=warn, housekeepers=housekeepers)
+                                  realtime=not args.no_rt, warn=warn, housekeepers=housekeepers,
+                                  retained=retained)
+        if retain is not None:
+            retain.attach(executor)
         # kept until the process exits: a SIGTERM during shutdown must not kill the final report
         _install_signals(executor)
         figures = StatusFigures(profile.status, profile, executor.image, program)
@@ -98,6 +107,8 @@ def main(args: argparse.Namespace) -> int:
         finally:
             if status:
                 status.stop()
+    if retain is not None:
+        retain.save(program, executor.cycle, state.value)
     summary = executor.stats.summary()
     print(format_summary(summary, profile.scan.period))
     program_summary = program.run_summary()
@@ -129,10 +140,17 @@ def main(args: argparse.Namespace) -> int:
             "raw_written": list(executor.image.raw_outputs), "warnings": warnings,
             "realtime": executor.realtime_applied, "budget": budget, "io_status": io_status,
             "verdict": verdict.result() if verdict is not None else None,
-            "hmi": next((k.figures() for k in housekeepers if hasattr(k, "figures")), None)})
+            "hmi": next((k.figures() for k in housekeepers if hasattr(k, "figures")), None),
+            "retain": retain.figures() if retain is not None else None})
     if state is State.FAULT:
         raise RuntimeFault(executor.fault_reason)
     return 0
+
+
+def _say(line: str) -> None:
+    """One line on stderr (retain messages; from the bridges' threads too)."""
+    sys.stderr.write(line + "\n")
+    sys.stderr.flush()
 
 
 def _write_stats(path: str, figures: dict) -> None:

@@ -71,6 +71,28 @@ class Program(abc.ABC):
 
         raise ConfigError(f"{self.kind}: no online parameter {name!r}; it has {sorted(self.parameters())}")
 
+    def retained_state(self) -> dict[str, float]:
+        """Block states worth keeping across a restart (a counter's CV, a PID's integral ...), by name.
+
+        A profile's ``retain.names`` may name them beside the parameters; read
+        off the scan thread at an online change, and after the last cycle at
+        the stop.
+        """
+        return {}
+
+    def restore_state(self, values: dict[str, float]) -> None:
+        """Set block states from a retain file, right after :meth:`start`, before the first scan.
+
+        Raises ConfigError (before anything changes) for a name
+        :meth:`retained_state` does not have.
+        """
+        from rtctl.errors import ConfigError
+
+        unknown = sorted(set(values) - set(self.retained_state()))
+        if unknown:
+            raise ConfigError(f"{self.kind}: no block state {', '.join(map(repr, unknown))}; "
+                              f"it has {sorted(self.retained_state())}")
+
     def status(self) -> dict[str, float | str]:
         """Key signals for the live status (read off the scan thread; may allocate)."""
         return {}

@@ -329,6 +329,7 @@ class HmiServer:
         self.changes.append(change)
         self._say(f"applied {client} at cycle {request.cycle} (t {executor.t:.6f} s): "
                   + ", ".join(f"{name} {old:g} -> {new:g}" for (name, new), old in zip(changes, before)))
+        executor.mailbox.report(request)  # the retain file is written before the client is answered
         return None
 
     def _refused(self, client: str, code: int, reason: str) -> tuple[int, str]:

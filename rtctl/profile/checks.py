@@ -4,8 +4,8 @@ The loader runs these after converting every field, so a profile that loads
 has: at least one input and one output channel; scaling ranges that are not
 empty; output limits in order; every ``safe`` value inside its channel's
 limits; reconnect back-off bounds in order; an overvoltage rule whose
-continuous limit is below its peak; HMI ranges in order; ``experiments`` and
-``design`` naming modules that exist.  Each failure is one
+continuous limit is below its peak; HMI ranges in order; retained names
+once each; ``experiments`` and ``design`` naming modules that exist.  Each failure is one
 line naming the key path (``error(keypath, expected, found)`` adds the file
 and line).
 """
@@ -47,6 +47,24 @@ def check_profile(profile: Profile, error: ErrorFactory) -> None:
             if register.minimum is not None and register.maximum is not None and register.minimum > register.maximum:
                 raise error(("hmi", "registers", i, "maximum"), f"a value >= minimum ({register.minimum:g})",
                             register.maximum)
+    if profile.retain is not None:
+        _check_retain(profile, error)
+
+
+def _check_retain(profile: Profile, error: ErrorFactory) -> None:
+    """``retain``: at least one name, each once, and controllers the profile has."""
+    retain = profile.retain
+    if not retain.names:
+        raise error(("retain", "names"), "at least one parameter or block-state name", "<an empty list>")
+    for i, name in enumerate(retain.names):
+        if not name or name in retain.names[:i]:
+            raise error(("retain", "names", i), "each name once, not empty", name)
+    for i, name in enumerate(retain.controllers):
+        if name not in profile.controllers:
+            raise error(("retain", "controllers", i), f"controllers of the profile ({', '.join(profile.controllers)})",
+                        name)
+    if retain.file is not None and not retain.file.strip():
+        raise error(("retain", "file"), "a file path", retain.file)
 
 
 def _modules(kind: str) -> list[str]:

@@ -239,6 +239,23 @@ class BalanceWatch:
 
 
 @dataclass(frozen=True, kw_only=True)
+class RetainConfig:
+    """Retained values: online parameters and block states that survive a restart (:mod:`rtctl.retain`).
+
+    Written at every applied online change and at the stop, read back at the
+    start of ``rtctl run`` (``--no-retain``: neither).  The default file is
+    ``STATE/PROFILE.CONTROLLER.retain.json``, STATE being ``$RTCTL_STATE_DIR``,
+    systemd's ``$STATE_DIRECTORY``, ``$XDG_STATE_HOME/rtctl`` or
+    ``~/.local/state/rtctl``, the first that is set.
+    """
+
+    names: tuple[str, ...] = option(doc="names of the program's parameters() and retained_state() that are kept")
+    file: str | None = option(None, doc="the retain file; a relative path is under the state directory; "
+                                        "none = PROFILE.CONTROLLER.retain.json there")
+    controllers: tuple[str, ...] = option((), doc="retained while one of these controllers runs; empty = always")
+
+
+@dataclass(frozen=True, kw_only=True)
 class Profile:
     name: str = option()
     description: str = option(doc="one line for 'rtctl profiles'")
@@ -255,6 +272,7 @@ class Profile:
     status: tuple[StatusField, ...] = option((), doc="the live status line's figures; empty = the program's status()")
     balance: BalanceWatch | None = option(None, doc="pendulum profiles: what the end-of-run verdict watches")
     web: WebConfig | None = option(None, doc="the web dashboard of rtctl run; none = only with --web")
+    retain: RetainConfig | None = option(None, doc="values kept across restarts of rtctl run; none = nothing kept")
     path: str = option("", doc="file it was loaded from (set by the loader)")
 
     def controller_config(self, name: str | None = None) -> ControllerConfig:

@@ -73,6 +73,10 @@ class Executor:
         ``stop()``; ``on_cycle`` runs in the scan thread and must not block.
     duration_s, max_cycles
         Stop after this much scan time or this many cycles (None: until stopped).
+    retained
+        Block states handed to ``program.restore_state`` right after
+        ``program.start``, before the first cycle (the retain file's, checked
+        by :mod:`rtctl.retain` before the run; None: none).
     freeze_gc
         Without ``realtime``: freeze the objects that exist at start (``gc.freeze()``,
         O(1), no collection first) so no full GC pass scans them during the run,
@@ -84,7 +88,7 @@ class Executor:
                  watchdog: Watchdog = Watchdog(), fault_policy: FaultPolicy = FaultPolicy(),
                  realtime: Realtime | None = None, housekeepers: Sequence = (),
                  duration_s: float | None = None, max_cycles: int | None = None,
-                 freeze_gc: bool = False, warn=None) -> None:
+                 freeze_gc: bool = False, retained: dict[str, float] | None = None, warn=None) -> None:
         self.period_ns = int(round(period_s * 1e9))
         self.period_s = self.period_ns * 1e-9
         self.clock = clock
@@ -100,6 +104,7 @@ class Executor:
         self.duration_ns = None if duration_s is None else int(round(duration_s * 1e9))
         self.max_cycles = max_cycles
         self.freeze_gc = freeze_gc
+        self.retained = retained
         self.warn = warn or (lambda message: None)
 
         self.state = State.CONFIGURED
@@ -191,6 +196,8 @@ class Executor:
         backoff = self.fault_policy.reconnect_min
         self.state = State.ACTIVE
         program.start(0.0)
+        if self.retained:
+            program.restore_state(self.retained)
 
         while True:
             wake = clock.sleep_until_ns(release)

@@ -59,13 +59,26 @@ class Mailbox:
 
     def __init__(self) -> None:
         self._queue: deque[ParameterChange] = deque()
+        #: groups applied (the scan's only note that a new parameter set exists) and refused
         self.applied = 0
         self.refused = 0
+        #: called with each applied group, off the scan thread, by whoever posted it (:meth:`report`)
+        self.listeners: list[Callable[[ParameterChange], None]] = []
 
     def post(self, changes: tuple[tuple[str, float], ...]) -> ParameterChange:
         request = ParameterChange(tuple(changes))
         self._queue.append(request)
         return request
+
+    def report(self, request: ParameterChange) -> None:
+        """Hand an applied group to the listeners (the retain writer), in the caller's thread.
+
+        Called by whoever posted ``request`` (the HMI and dashboard bridges),
+        off the scan thread, once it is done; a refused group is not reported.
+        """
+        if request.done.is_set() and request.error is None:
+            for listener in self.listeners:
+                listener(request)
 
     def pending(self) -> bool:
         return bool(self._queue)

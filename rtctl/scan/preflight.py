@@ -12,7 +12,9 @@ timing aside, which only opening the link and measuring can tell).  In order:
    settings, the link's timing arithmetic), not opened;
 5. the HMI register map resolves against the image and the program that will
    run (``param:`` names are online parameters of that controller);
-6. ``log.signals`` name columns a log of that program can record.
+6. ``log.signals`` name columns a log of that program can record;
+7. ``retain.names`` are online parameters or block states of each checked
+   controller that retains values.
 """
 
 from __future__ import annotations
@@ -74,6 +76,12 @@ def preflight(profile: Profile, controller: str | None = None, url: str | None =
 
         for name, built in programs.items():  # each controller gets the registers served for it
             HmiServer(profile.hmi, where=profile.path, controller=name).check_sources(image, built)
+    if profile.retain is not None:
+        from rtctl.retain.store import applies, retained_kinds
+
+        for name, built in programs.items():
+            if applies(profile, name):
+                retained_kinds(profile, built)
     if log and profile.log.signals:
         from rtctl.log.recorder import check_signals
 

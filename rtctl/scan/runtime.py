@@ -53,7 +53,8 @@ def new_image(profile: Profile) -> ProcessImage:
 
 def build_executor(profile: Profile, program: Program, transport: Transport, *, simulated: bool,
                    duration_s: float | None = None, realtime: bool = True,
-                   housekeepers: Sequence = (), warn=None) -> Executor:
+                   housekeepers: Sequence = (), retained: dict[str, float] | None = None,
+                   warn=None) -> Executor:
     scan = profile.scan
     clock = SimulatedClock() if simulated else MonotonicClock(int(scan.realtime.spin * 1e9))
     return Executor(
@@ -62,7 +63,7 @@ def build_executor(profile: Profile, program: Program, transport: Transport, *, 
         output_stage=OutputStage(profile.io.outputs), watchdog=scan.watchdog,
         fault_policy=profile.io.fault, realtime=scan.realtime if (realtime and not simulated) else None,
         housekeepers=housekeepers, duration_s=duration_s, freeze_gc=simulated and scan.realtime.gc != "normal",
-        warn=warn)
+        retained=retained, warn=warn)
 
 
 def check_feasible(profile: Profile, transport: Transport, controller: str | None) -> dict[str, float]:

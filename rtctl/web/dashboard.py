@@ -309,6 +309,7 @@ class WebDashboard:
                     self.applied.append(change)
                     self._note(f"change from {client} applied at cycle {request.cycle} (t={executor.t:.6f} s): "
                                + ", ".join(f"{name} {old:g} -> {new:g}" for (name, new), old in zip(changes, before)))
+                    executor.mailbox.report(request)  # the retain file is written before the answer
                     result = {"applied": True, "cycle": request.cycle, "changes": changes, "before": before}
                 self._reply(request_id, result)
             elif now > deadline:
