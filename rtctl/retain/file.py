@@ -24,7 +24,7 @@ which the next start removes.
 Test hook (documented, honest, off by default): when the environment variable
 ``RTCTL_RETAIN_TEST_PAUSE`` holds a number of seconds, the writer sleeps that
 long between the temp file's fsync and the rename, so that a test can kill the
-runtime inside the write window (tests/retain/test_kill.py).
+runtime inside the write window (tests/retain/test_run.py).
 """
 
 from __future__ import annotations
