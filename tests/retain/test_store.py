@@ -227,3 +227,13 @@ def test_an_applied_online_change_is_written_by_the_poster_once():
     assert store.writes == 1 and lines == [f"retain: wrote 4 values to {store.path} (online change, "
                                            f"cycle {request.cycle})"]
     assert json.loads(store.path.read_text())["record"]["fingerprint"] == store.fingerprint
+
+
+def test_rtctl_validate_checks_the_names_against_each_controller_that_retains():
+    from rtctl.scan.preflight import preflight
+
+    profile = load_profile(str(PROFILE), {"retain": {"names": ["gain"]}})
+    with pytest.raises(ConfigError) as caught:
+        preflight(profile, every_controller=True, hmi=False)
+    assert str(caught.value) == (f"{PROFILE}: retain.names[0]: expected an online parameter (none) or a block "
+                                 "state (none) of state-feedback, found 'gain'")
