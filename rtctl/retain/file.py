@@ -1,6 +1,7 @@
 """The retain file: one JSON record with a SHA-256 checksum, written atomically, read strictly.
 
-The file holds one JSON object (indented, keys sorted, UTF-8)::
+The file holds one JSON object on one line (keys sorted, UTF-8; ``python -m
+json.tool FILE`` shows it indented)::
 
     {"checksum": "sha256:<hex>",
      "record": {"format": "rtctl-retain", "version": 1,
@@ -62,8 +63,9 @@ def digest(value: Any) -> str:
 
 def encode(record: dict[str, Any]) -> bytes:
     """The file's bytes for ``record``: the record and its checksum."""
-    text = json.dumps({"checksum": digest(record), "record": record}, sort_keys=True, indent=1,
-                      allow_nan=False, ensure_ascii=False)
+    # one line: ``indent`` would switch json to its pure-Python encoder, ~10x the time the writer holds the GIL
+    text = json.dumps({"checksum": digest(record), "record": record}, sort_keys=True, allow_nan=False,
+                      ensure_ascii=False)
     return (text + "\n").encode("utf-8")
 
 
