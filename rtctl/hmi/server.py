@@ -11,7 +11,8 @@ the scan's way:
   sends them to the server process; it also receives checked writes from the
   server process, posts each as one group to ``executor.mailbox`` (applied
   atomically at a cycle boundary by the program's own ``set_parameter``),
-  waits for the verdict, logs it and answers;
+  waits for the verdict, logs it, hands an applied group to the mailbox's
+  listeners (the retain file is written here, :mod:`rtctl.retain`) and answers;
 * the pymodbus server runs in a process of its own
   (:mod:`rtctl.hmi.endpoint`), so floods, many connections and malformed
   frames are handled on another interpreter and never compete with the scan

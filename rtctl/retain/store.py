@@ -139,7 +139,8 @@ class RetainStore:
         if retain is None:
             return None
         if not applies(profile, controller):
-            say(f"retain: nothing kept for controller {controller} (retain.controllers: {', '.join(retain.controllers)})")
+            say(f"retain: nothing kept for controller {controller} "
+                f"(retain.controllers: {', '.join(retain.controllers)})")
             return None
         if not enabled:
             say(f"retain: --no-retain: {retain_path(profile, controller)} is neither read nor written")
@@ -288,10 +289,16 @@ class RetainStore:
         with self._lock:
             if generation is not None and generation <= self._saved_generation:
                 return
-            parameters = program.parameters()
-            states = program.retained_state() if STATE in self.kinds.values() else {}
-            values = {name: float((parameters if self.kinds[name] == PARAMETER else states)[name])
-                      for name in self.names}
+            try:
+                parameters = program.parameters()
+                states = program.retained_state() if STATE in self.kinds.values() else {}
+                values = {name: float((parameters if self.kinds[name] == PARAMETER else states)[name])
+                          for name in self.names}
+            except (KeyError, TypeError, ValueError) as exc:   # a program that dropped a name: never kill the bridge
+                self.failures += 1
+                self.say(f"retain: not written ({reason}, cycle {cycle}): the program's set cannot be read: "
+                         f"{type(exc).__name__}: {exc}; {self.path} keeps the previous set")
+                return
             bad = [f"{name}={value!r}" for name, value in values.items() if not math.isfinite(value)]
             if bad:
                 self.failures += 1

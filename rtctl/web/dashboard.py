@@ -12,7 +12,8 @@ in the scan's way:
   them to the web process; it posts each checked parameter change from the
   web process as one group to ``executor.mailbox`` (applied atomically at a
   cycle boundary by the program's own ``set_parameter``), answers with the
-  scan's verdict without waiting for it, and turns a stop button press into
+  scan's verdict without waiting for it (after handing an applied group to the
+  mailbox's listeners: the retain file, :mod:`rtctl.retain`), and turns a stop button press into
   ``executor.request_stop`` (a normal stop: safe outputs);
 * the HTTP server (Starlette on uvicorn) runs in its own process
   (``python -m rtctl.web.endpoint``, niced by 10), so page loads, event

@@ -237,3 +237,15 @@ def test_rtctl_validate_checks_the_names_against_each_controller_that_retains():
         preflight(profile, every_controller=True, hmi=False)
     assert str(caught.value) == (f"{PROFILE}: retain.names[0]: expected an online parameter (none) or a block "
                                  "state (none) of state-feedback, found 'gain'")
+
+
+def test_a_program_whose_set_cannot_be_read_is_one_line_not_a_dead_bridge():
+    store = _written()
+    program = _tuned()
+    del program.states["counter.cv"]
+    lines: list[str] = []
+    store.say = lines.append
+    store.save(program, 60, "online change", generation=1)
+    assert lines == [f"retain: not written (online change, cycle 60): the program's set cannot be read: "
+                     f"KeyError: 'counter.cv'; {store.path} keeps the previous set"]
+    assert read_record(store.path)["cycle"] == 41
