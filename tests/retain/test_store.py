@@ -249,3 +249,24 @@ def test_a_program_whose_set_cannot_be_read_is_one_line_not_a_dead_bridge():
     assert lines == [f"retain: not written (online change, cycle 60): the program's set cannot be read: "
                      f"KeyError: 'counter.cv'; {store.path} keeps the previous set"]
     assert read_record(store.path)["cycle"] == 41
+
+
+def test_cp1h_cart_pid190_words_are_checked_as_the_instruction_checks_them():
+    from rtctl.scan.runtime import build_program
+
+    profile = load_profile("cp1h-cart", {"retain": {"names": ["angle.proportional_band", "angle.integral_constant",
+                                                              "swing.gain"]}})
+    program = build_program(profile)
+    store = RetainStore(profile, "plc-flow", program)
+    program.set_parameter("angle.proportional_band", 250.0)        # 25.0 %, as an operator writes word P
+    store.save(program, 10, "online change")
+    fresh = build_program(profile)
+    lines: list[str] = []
+    RetainStore(profile, "plc-flow", fresh, say=lines.append).restore(fresh)
+    assert fresh.parameters()["angle.proportional_band"] == 250.0, lines
+    _values(store.path, **{"angle.integral_constant": 0.0})         # Tik 0 is no PID(190) word
+    lines.clear()
+    fresh = build_program(profile)
+    RetainStore(profile, "plc-flow", fresh, say=lines.append).restore(fresh)
+    assert "is refused by hmi register angle_Tik: PID(190) integral constant Tik, 1..8191 or 9999" in lines[0], lines
+    assert fresh.parameters()["angle.proportional_band"] == 129.0     # the profile's word, nothing half-restored
