@@ -1,12 +1,18 @@
-"""The retain file: round trip, every kind of damage refused with its reason, the atomic write."""
+"""The retain file: round trip, every kind of damage refused with its reason, the atomic write under SIGKILL."""
 
 from __future__ import annotations
 
 import json
+import random
+import signal
+import subprocess
+import sys
+import time
 
 import pytest
 
 from rtctl.retain.file import RetainFileError, encode, read_record, temp_path, write_atomic
+from tests.conftest import REPO
 
 RECORD = {"format": "rtctl-retain", "version": 1, "profile": "p", "controller": "c",
           "written": "2026-12-19T01:02:03Z", "cycle": 12, "reason": "stopped", "fingerprint": "sha256:00",
@@ -58,3 +64,42 @@ def test_nan_is_never_written():
     with pytest.raises(ValueError):
         encode({**RECORD, "values": {"gain": float("nan")}})
     assert json.loads(encode(RECORD))["checksum"].startswith("sha256:")
+
+
+#: a writer that starts from the file's set and replaces it as fast as it can, each set one cycle newer, until killed
+LOOP_WRITER = """
+import sys
+from pathlib import Path
+from rtctl.retain.file import encode, read_record, write_atomic
+record = {"format": "rtctl-retain", "version": 1, "profile": "p", "controller": "c", "written": "x", "cycle": 0,
+          "reason": "online change", "fingerprint": "sha256:00", "meaning": {}, "values": {}}
+path = Path(sys.argv[1])
+n = read_record(path)["cycle"]
+print("writing", flush=True)
+while True:
+    n += 1
+    record["cycle"] = n
+    record["values"] = {f"value{i}": float(n) for i in range(200)}   # ~4 kB: a write is several syscalls
+    write_atomic(path, encode(record))
+"""
+
+
+def test_killed_at_random_instants_the_file_is_always_one_complete_set(tmp_path):
+    path = tmp_path / "loop.retain.json"
+    write_atomic(path, encode({**RECORD, "cycle": 0, "values": {f"value{i}": 0.0 for i in range(200)}}))
+    rng = random.Random(7)
+    cycles, inside = [], 0
+    while inside < 3 and len(cycles) < 80:          # until 3 kills have landed inside a write (~1 in 4 does)
+        writer = subprocess.Popen([sys.executable, "-c", LOOP_WRITER, str(path)], cwd=REPO, stdout=subprocess.PIPE,
+                                  text=True)
+        assert writer.stdout.readline() == "writing\n"
+        time.sleep(rng.uniform(0.01, 0.05))          # a random instant inside the write loop, not a timed check
+        writer.send_signal(signal.SIGKILL)
+        writer.wait(30)
+        writer.stdout.close()
+        inside += temp_path(path).exists()          # killed inside a write: its temp file is left
+        record = read_record(path)                   # complete: never a torn or half-written set
+        assert set(record["values"].values()) == {float(record["cycle"])}
+        cycles.append(record["cycle"])
+    assert cycles == sorted(cycles) and cycles[-1] > cycles[0]   # each run went on from the last complete set
+    assert inside == 3, f"only {inside} of {len(cycles)} kills landed inside a write"
