@@ -168,3 +168,12 @@ def test_no_retain_neither_reads_nor_writes_the_file(tmp_path):
     assert [line for line in err.splitlines() if line.startswith("retain:")] == [
         f"retain: --no-retain: {file} is neither read nor written"]
     assert file.read_bytes() == written
+
+
+def test_a_name_the_running_program_lacks_is_one_line_and_exit_2(tmp_path):
+    with Runtime(tmp_path, "--controller", "stand-in") as run:
+        out, err = run.process.communicate(timeout=60)
+    assert run.process.returncode == 2, err
+    assert err.splitlines() == [f"rtctl run: error: {tolerant_copy('quanser-rip', tmp_path)}: retain.names[0]: expected "
+                                "an online parameter (none) or a block state (none) of state-feedback, found 'k_arm'"]
+    assert not (tmp_path / "state").exists()                 # nothing started, nothing written
