@@ -72,20 +72,26 @@ class Program(abc.ABC):
         raise ConfigError(f"{self.kind}: no online parameter {name!r}; it has {sorted(self.parameters())}")
 
     def retained_state(self) -> dict[str, float]:
-        """State worth keeping across a restart (a counter's CV, a PID's integral), by name; read at a cycle boundary."""
+        """Block states worth keeping across a restart (a counter's CV, a PID's integral ...), by name.
+
+        A profile's ``retain.names`` may name them beside the parameters; read
+        off the scan thread at an online change, and after the last cycle at
+        the stop.
+        """
         return {}
 
     def restore_state(self, values: dict[str, float]) -> None:
-        """Put back what :meth:`retained_state` returned, before ``start``.
+        """Set block states from a retain file, right after :meth:`start`, before the first scan.
 
-        Raises ConfigError (before anything changes) for an unknown name or a
-        value the block refuses; this program keeps no state, so any name is unknown.
+        Raises ConfigError (before anything changes) for a name
+        :meth:`retained_state` does not have.
         """
         from rtctl.errors import ConfigError
 
-        if values:
-            raise ConfigError(f"{self.kind}: no retained state {', '.join(map(repr, sorted(values)))}; "
-                              f"it keeps {sorted(self.retained_state())}")
+        unknown = sorted(set(values) - set(self.retained_state()))
+        if unknown:
+            raise ConfigError(f"{self.kind}: no block state {', '.join(map(repr, unknown))}; "
+                              f"it has {sorted(self.retained_state())}")
 
     def status(self) -> dict[str, float | str]:
         """Key signals for the live status (read off the scan thread; may allocate)."""
