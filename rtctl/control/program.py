@@ -90,7 +90,7 @@ class Program(abc.ABC):
 
         unknown = sorted(set(values) - set(self.retained_state()))
         if unknown:
-            raise ConfigError(f"{self.kind}: no block state {', '.join(map(repr, unknown))}; "
+            raise ConfigError(f"{self.kind}: no retained state {', '.join(map(repr, unknown))}; "
                               f"it has {sorted(self.retained_state())}")
 
     def status(self) -> dict[str, float | str]:
