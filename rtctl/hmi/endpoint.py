@@ -43,10 +43,12 @@ import logging
 import struct
 import sys
 from array import array
-from collections import Counter
+from collections import Counter, deque
 from multiprocessing.connection import Connection
 
 from pymodbus.constants import ExcCodes
+from pymodbus.exceptions import ModbusIOException
+from pymodbus.pdu import ExceptionResponse
 from pymodbus.server import ModbusTcpServer
 from pymodbus.server.requesthandler import ServerRequestHandler
 from pymodbus.simulator import DataType, SimData, SimDevice
@@ -258,9 +260,19 @@ class Endpoint:
 class _Handler(ServerRequestHandler):
     """Admission, the strict front (:mod:`rtctl.hmi.strict`) on each whole frame, requests tagged with the peer.
 
-    The handler cuts the byte stream into MBAP frames itself; a frame the
-    strict check refuses is answered here, and only the others reach
-    pymodbus, one whole frame at a time.
+    The handler cuts the byte stream into MBAP frames itself, whatever the
+    segments: several requests in one segment and one request split over
+    several are the same stream.  Modbus TCP lets a client send requests
+    before the first is answered (pipelining), so every frame is queued in
+    arrival order and one task per connection answers them one after the
+    other, each with its own transaction id: a write is applied (or refused)
+    before the next request of the stream is looked at.  A frame the strict
+    check refuses is answered in its place in that order.
+
+    At most ``hmi.max_outstanding`` requests may be received and not yet
+    answered; one more and the connection is closed and counted as a refused
+    connection (a client that does not read its answers cannot hold the
+    server's memory).
     """
 
     last_seen = 0.0
@@ -269,6 +281,8 @@ class _Handler(ServerRequestHandler):
         super().connection_made(transport)
         self.last_seen = asyncio.get_running_loop().time()
         self.buffer = bytearray()
+        self.queue: deque = deque()
+        self.worker: asyncio.Task | None = None
         peer = transport.get_extra_info("peername")
         self.peer = f"{peer[0]}:{peer[1]}" if peer else "?"
         endpoint: Endpoint = self.server.endpoint
@@ -282,11 +296,21 @@ class _Handler(ServerRequestHandler):
     def callback_disconnected(self, exc: Exception | None) -> None:
         """The client went away (pymodbus does not call this after a close of our own: see :meth:`close`)."""
         self.server.endpoint.admitted.discard(self)
+        self.queue.clear()
         super().callback_disconnected(exc)
 
     def close(self, reconnect: bool = False) -> None:
         self.server.endpoint.admitted.discard(self)
+        self.queue.clear()
         super().close(reconnect)
+
+    def data_received(self, data: bytes) -> None:
+        """Every byte straight to :meth:`callback_data`, which keeps its own buffer.
+
+        pymodbus's transport buffer discards a read longer than one frame
+        (260 bytes) in some versions: a pipelined stream is longer.
+        """
+        self.callback_data(data)
 
     def callback_data(self, data: bytes, addr: tuple | None = None) -> int:
         endpoint: Endpoint = self.server.endpoint
@@ -296,29 +320,66 @@ class _Handler(ServerRequestHandler):
             size = strict.check_header(bytes(buffer[:7]))
             if size == strict.CLOSE:
                 transaction, protocol, length, _ = strict.MBAP.unpack(bytes(buffer[:7]))
-                endpoint.refuse_connection(self.peer, f"not Modbus TCP (MBAP protocol id {protocol}, length {length}); "
-                                                      f"connection closed")
-                buffer.clear()
-                self.close()
+                self._drop(f"not Modbus TCP (MBAP protocol id {protocol}, length {length}); connection closed")
                 return len(data)
             if len(buffer) < size:
                 break
             frame = bytes(buffer[:size])
             del buffer[:size]
             self.last_seen = asyncio.get_running_loop().time()
-            transaction, _, _, unit = strict.MBAP.unpack(frame[:7])
-            refusal = strict.check_request(unit, frame[7:]) or endpoint.check_addresses(frame[7:])
-            if refusal is None:
-                super().callback_data(frame, addr)
-                continue
-            code, reason = refusal
-            endpoint.refuse(self.peer, code, reason, frame[7])
-            self.send(strict.exception_frame(transaction, unit, frame[7], code))
+            if len(self.queue) >= endpoint.config.max_outstanding:
+                self._drop(f"more than {endpoint.config.max_outstanding} requests outstanding "
+                           f"(hmi.max_outstanding); connection closed")
+                return len(data)
+            self.queue.append((frame, addr))
+        if self.queue and (self.worker is None or self.worker.done()):
+            self.worker = asyncio.get_running_loop().create_task(self._answer_all())
         return len(data)
 
-    async def handle_request(self) -> None:
+    def _drop(self, reason: str) -> None:
+        self.server.endpoint.refuse_connection(self.peer, reason)
+        self.buffer.clear()
+        self.close()
+
+    async def _answer_all(self) -> None:
+        """Answer the queued frames in arrival order, one at a time (the connection's only worker)."""
         _client.set(self.peer)
-        await super().handle_request()
+        queue = self.queue
+        while queue:
+            frame, addr = queue[0]
+            try:
+                await self._answer(frame, addr)
+            finally:
+                if queue and queue[0][0] is frame:
+                    queue.popleft()
+
+    async def _answer(self, frame: bytes, addr) -> None:
+        endpoint: Endpoint = self.server.endpoint
+        transaction, _, _, unit = strict.MBAP.unpack(frame[:7])
+        function = frame[7]
+        refusal = strict.check_request(unit, frame[7:]) or endpoint.check_addresses(frame[7:])
+        if refusal is None:
+            try:
+                _, pdu = self.framer.handleFrame(frame, 0, 0)
+            except ModbusIOException:
+                pdu = None
+            if pdu is None:
+                refusal = strict.ILLEGAL_FUNCTION, f"function code {function} request pymodbus cannot decode"
+        if refusal is not None:
+            code, reason = refusal
+            endpoint.refuse(self.peer, code, reason, function)
+            self.send(strict.exception_frame(transaction, unit, function, code))
+            return
+        pdu = self.trace_pdu(False, pdu)
+        try:
+            response = await pdu.datastore_update(self.server.context, pdu.dev_id)
+        except Exception as exc:  # pylint: disable=broad-except  (answered, as pymodbus's own handler does)
+            endpoint.refuse(self.peer, ExcCodes.DEVICE_FAILURE, f"the register store failed: {exc}", function)
+            response = ExceptionResponse(function, ExcCodes.DEVICE_FAILURE)
+        response.transaction_id = transaction
+        response.dev_id = unit
+        if self.transport is not None:
+            self.server_send(response, addr)
 
 
 async def _close_idle(server: ModbusTcpServer, timeout: float) -> None:

@@ -172,6 +172,8 @@ class HmiConfig:
     read_only: bool = option(False, doc="refuse every write")
     allow: tuple[str, ...] = option((), doc="client addresses or networks allowed to connect; empty = any")
     max_connections: int = number(4, minimum=1, maximum=64, doc="connections beyond this are closed at once")
+    max_outstanding: int = number(16, minimum=1, maximum=256, doc="requests one connection may have sent and not had "
+                                  "answered (pipelined); past this the connection is closed and counted")
     idle_timeout: float = quantity("s", 10.0, minimum=0.1, maximum=3600.0, doc="close a connection silent this long (frees its slot)")
     refresh: float = quantity("s", 0.05, minimum=0.005, maximum=5.0, doc="how often register values are refreshed from the scan")
     write_timeout: float = quantity("s", 1.0, minimum=0.01, maximum=30.0, doc="longest wait for the scan to apply a write")
