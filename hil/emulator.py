@@ -269,7 +269,7 @@ class PlantEmulator:
             self._thread = None
 
     def summary(self) -> dict[str, Any]:
-        return {"t": self.t, "ticks": self.ticks, "late_ticks": self.late_ticks, "tick": self.tick_period,
+        return {"t": self.t, "ticks": self.ticks, "enabled": self.enabled, "late_ticks": self.late_ticks, "tick": self.tick_period,
                 "state": dict(zip(self.plant.state_names, self.x)), "faults": dict(self.faults.counts),
                 "watchdog": {**self.watchdog.summary(), "enables_after_trip": self.enables_after_trip}}
 

@@ -4,7 +4,9 @@ A :class:`FaultPlan` says what goes wrong and when (times in s since the
 controller's first command reached the emulator); a :class:`FaultInjector` applies it inside a device server
 and counts what it did.  The faults, as a drive or encoder board shows them:
 
-``latency``        every reply is sent this much later
+``latency``        every reply is sent this much later (a slow drive)
+``late_every``     every N-th reply is sent ``late_by`` s later still (a reply
+                   that comes after the master's timeout)
 ``drop``           probability that a reply is not sent at all
 ``corrupt``        probability that a reply is damaged on the wire (a flipped
                    bit; for Modbus TCP, which has no CRC of its own, the MBAP
@@ -32,6 +34,8 @@ from dataclasses import dataclass
 @dataclass(frozen=True)
 class FaultPlan:
     latency: float = 0.0
+    late_every: int = 0
+    late_by: float = 0.0
     drop: float = 0.0
     corrupt: float = 0.0
     freeze_at: float | None = None
@@ -45,6 +49,8 @@ class FaultPlan:
     def add_arguments(parser: argparse.ArgumentParser) -> None:
         group = parser.add_argument_group("fault injection (times in s since the first command)")
         group.add_argument("--latency", type=float, default=0.0, metavar="S", help="delay every reply by S seconds")
+        group.add_argument("--late-every", type=int, default=0, metavar="N", help="delay every N-th reply by --late-by more")
+        group.add_argument("--late-by", type=float, default=0.0, metavar="S", help="...by S seconds (after the master's timeout)")
         group.add_argument("--drop", type=float, default=0.0, metavar="P", help="drop each reply with probability P")
         group.add_argument("--corrupt", type=float, default=0.0, metavar="P", help="corrupt each reply with probability P")
         group.add_argument("--freeze-at", type=float, default=None, metavar="T", help="freeze the encoder (values and sample counter) at T")
@@ -86,7 +92,8 @@ class FaultInjector:
     def __init__(self, plan: FaultPlan) -> None:
         self.plan = plan
         self._random = random.Random(plan.seed)
-        self.counts = {"dropped": 0, "corrupted": 0, "silent": 0, "delayed": 0}
+        self.counts = {"dropped": 0, "corrupted": 0, "silent": 0, "delayed": 0, "late": 0}
+        self._replies = 0
         self.down = False
         self.silent = False
         self.freeze = False
@@ -106,9 +113,16 @@ class FaultInjector:
         return self.freeze or (self.plan.freeze_at is not None and t >= self.plan.freeze_at)
 
     def delay(self) -> float:
-        if self.plan.latency > 0.0:
+        """s this reply waits: ``latency``, plus ``late_by`` for every ``late_every``-th reply."""
+        delay = self.plan.latency
+        if delay > 0.0:
             self.counts["delayed"] += 1
-        return self.plan.latency
+        if self.plan.late_every > 0:
+            self._replies += 1
+            if self._replies % self.plan.late_every == 0:
+                self.counts["late"] += 1
+                delay += self.plan.late_by
+        return delay
 
     def suppress_reply(self, t: float) -> bool:
         """True when this reply is not sent (slave silent, link down or a dropped frame)."""

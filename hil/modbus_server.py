@@ -85,6 +85,10 @@ class ModbusDrive:
         offset = start_address - self.start
         self.emulator.watchdog.feed()
         if set_values:
+            if function_code != 23:   # a slow drive takes its time before it acts (FC23: in its read part)
+                delay = self.emulator.faults.delay()
+                if delay > 0.0:
+                    await asyncio.sleep(delay)
             self._written(address, list(set_values))
             return None
         self.requests += 1

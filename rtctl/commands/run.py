@@ -2,7 +2,10 @@
 
 Runs until Ctrl-C, SIGTERM or ``--duration``; shows a live status line; ends
 with the statistics table and the outputs it left (the safe outputs).
-Exit 0 after a stop, 4 after a fault (with the reason), 2 for bad input
+The last line says whether the drive confirmed the disable at close (links
+with a drive to disable); one that did not is the warning ``disable not
+confirmed``, and exit 4 when its last reply still said enabled.
+Exit 0 after a stop, 4 after a fault (with the reason) or a drive left enabled, 2 for bad input
 (profile, flags, output paths, everything :func:`rtctl.scan.preflight.preflight`
 checks: all before anything starts), 3 when the link could not be opened.
 """
@@ -98,6 +101,9 @@ def main(args: argparse.Namespace) -> int:
         finally:
             if status:
                 status.stop()
+    shutdown = transport.shutdown
+    if shutdown is not None and not shutdown.confirmed:
+        warn(f"disable not confirmed: {shutdown.text}")
     summary = executor.stats.summary()
     print(format_summary(summary, profile.scan.period))
     program_summary = program.run_summary()
@@ -129,9 +135,15 @@ def main(args: argparse.Namespace) -> int:
             "raw_written": list(executor.image.raw_outputs), "warnings": warnings,
             "realtime": executor.realtime_applied, "budget": budget, "io_status": io_status,
             "verdict": verdict.result() if verdict is not None else None,
-            "hmi": next((k.figures() for k in housekeepers if hasattr(k, "figures")), None)})
+            "hmi": next((k.figures() for k in housekeepers if hasattr(k, "figures")), None),
+            "disable": None if shutdown is None else {"confirmed": shutdown.confirmed, "enabled": shutdown.enabled,
+                                                      "text": shutdown.text}})
+    if shutdown is not None:
+        print(f"disable: {shutdown.text}", flush=True)
     if state is State.FAULT:
         raise RuntimeFault(executor.fault_reason)
+    if shutdown is not None and shutdown.enabled:
+        raise RuntimeFault(f"the drive is still enabled after the run: {shutdown.text}")
     return 0
 
 
@@ -202,7 +214,11 @@ def _io_status(transport) -> dict[str, int]:
     """Reads and writes per transport Status (ok, timeout, crc_error, ...), the ones that occurred."""
     from rtctl.transports.base import Status
 
-    return {Status(i).name.lower(): n for i, n in enumerate(transport.counts) if n}
+    counts = {Status(i).name.lower(): n for i, n in enumerate(transport.counts) if n}
+    late = getattr(transport, "late", 0)
+    if late:
+        counts["late"] = late   # replies discarded because their request had timed out (not reads or writes)
+    return counts
 
 
 def _print_start(profile, program, transport, budget, args) -> None:

@@ -15,6 +15,7 @@ from __future__ import annotations
 import abc
 import enum
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 
 class Status(enum.IntEnum):
@@ -29,6 +30,27 @@ class Status(enum.IntEnum):
     DEVICE_EXCEPTION = 6
     #: set by the executor, not a transport: a read that was OK delivered NaN or +-inf
     NON_FINITE = 7
+
+
+@dataclass(frozen=True)
+class Shutdown:
+    """What the link's last write at close achieved: the safe outputs and the drive's disable.
+
+    Attributes
+    ----------
+    confirmed
+        The device acknowledged the write within the link's stated bound.
+    enabled
+        The device's last reply says it is still enabled (True), disabled
+        (False), or the link has no such word (None).
+    text
+        One line for the run's end: what was written, whether and when the
+        device confirmed it, its last state.
+    """
+
+    confirmed: bool
+    enabled: bool | None
+    text: str
 
 
 class Transport(abc.ABC):
@@ -51,6 +73,8 @@ class Transport(abc.ABC):
         self.is_open = False
         #: number of reads/writes per Status, indexed by the Status value
         self.counts = [0] * len(Status)
+        #: set by ``close`` on a link with a drive to disable (None: nothing to confirm)
+        self.shutdown: Shutdown | None = None
 
     # -- public surface -------------------------------------------------------------
     def open(self) -> None:

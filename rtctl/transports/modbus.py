@@ -14,15 +14,25 @@ advancing for ``stale_cycles`` scans -> ``STALE``) are read with the inputs;
 an optional control word is written with the outputs (its ``enable`` value
 while open, ``disable`` on close).
 
-Timeouts are ``io_budget`` x ``scan.period``, so no transaction blocks the
-scan longer than its I/O budget; pymodbus retries are off (the executor's
-fault policy decides what a missed scan means).
+Timeouts are ``io_budget`` x ``scan.period``, so no scan waits on the link
+longer than its I/O budget: with FC3 + FC16 the two transactions share that
+one budget (the write gets what the read left), so a slow drive costs I/O
+cycles, booked by the fault policy (hold, safe, fault), and never the scan's
+period.  Nothing is retried inside the scan (the executor's fault policy
+decides what a missed scan means).  Replies are matched to their request
+(:mod:`rtctl.transports.modbus_wire`): one that comes after its request timed
+out is discarded and counted as late (``late`` in the run's I/O line), never
+taken for the next request's, nor counted as a CRC error.
+
+At close the safe outputs and the control word's ``disable`` are written and
+the drive's acknowledgement awaited for up to :data:`DISABLE_TIME`, retried
+until then; with a status word, the drive's state is read back.  The result
+is :attr:`~rtctl.transports.base.Transport.shutdown`.
 """
 
 from __future__ import annotations
 
-import logging
-import socket
+import struct
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -31,7 +41,7 @@ from typing import Any, Literal
 from rtctl.errors import ConfigError, InfeasibleError, TransportError
 from rtctl.profile.fields import number, option, quantity
 from rtctl.transports import codecs, feasibility
-from rtctl.transports.base import Status
+from rtctl.transports.base import Shutdown, Status
 from rtctl.transports.link import FieldTransport, StaleCounter, io_timeout, link_params, parse_url
 
 
@@ -41,6 +51,12 @@ EXCEPTIONS = {1: "illegal function", 2: "illegal data address", 3: "illegal data
               0x0A: "gateway path unavailable", 0x0B: "gateway target device failed to respond"}
 #: s a set-up transaction at open (FC23 check, fault reset, communication timeout) is retried while it times out
 SETUP_TIME = 1.0
+#: s the disable at close waits for the drive's acknowledgement, retrying, before it is reported unconfirmed
+DISABLE_TIME = 1.0
+#: CiA 402 status word: these bits ...
+ENABLED_MASK = 0x006F
+#: ... equal to this mean "operation enabled"
+ENABLED_STATE = 0x0027
 
 
 def exception_text(code: int) -> str:
@@ -172,8 +188,9 @@ class ModbusTransport(FieldTransport):
         for value, (offset, kind, order) in zip(safe_raw, self._out_layout):
             codecs.encode(value, kind, order, self._words, offset)
         self._stale = StaleCounter(params.stale_cycles)
-        self._client: Any = None
-        self._received = 0
+        self._wire: Any = None
+        #: s this scan's FC3 took of the I/O budget it shares with the FC16 after it
+        self._read_took = 0.0
         self._exception = 0
         self._armed = False
         self._setup_time = SETUP_TIME
@@ -207,38 +224,36 @@ class ModbusTransport(FieldTransport):
         return self.last_device_error
 
     # -- hooks ----------------------------------------------------------------------
-    def _trace_packet(self, sending: bool, data: bytes) -> bytes:
-        if not sending:
-            self._received += len(data)
-        return data
+    @property
+    def late(self) -> int:
+        """Replies discarded because their request had timed out (since the link was built)."""
+        return self._late_before + (self._wire.late if self._wire is not None else 0)
+
+    _late_before = 0
+    _slow_said = False
+
+    def late_text(self) -> str:
+        return self._wire.late_text() if self._wire is not None else ""
 
     def _open(self) -> None:
-        logging.getLogger("pymodbus.logging").setLevel(logging.CRITICAL)
+        from rtctl.transports.modbus_wire import RtuWire, TcpWire
+
         p = self.params
-        if self.name == "modbus-tcp":
-            from pymodbus.client import ModbusTcpClient
-
-            host, _, port = self.target.rpartition(":")
-            client = ModbusTcpClient(host, port=int(port), timeout=self.timeout, retries=0,
-                                     trace_packet=self._trace_packet)
-        else:
-            from pymodbus.client import ModbusSerialClient
-
-            client = ModbusSerialClient(self.target, baudrate=p.baud, parity=p.parity, stopbits=p.stopbits,
-                                        timeout=self.timeout, retries=0, trace_packet=self._trace_packet)
-        if not client.connect():
-            client.close()
-            raise TransportError(f"{self.describe()}: cannot connect")
-        if self.name == "modbus-tcp":
-            client.socket.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-        client.set_max_no_responses(1 << 30)  # pymodbus must not drop the link on its own
-        self._client = client
+        try:
+            if self.name == "modbus-tcp":
+                host, _, port = self.target.rpartition(":")
+                wire = TcpWire(host, int(port), max(self.timeout, 1.0))
+            else:
+                wire = RtuWire(self.target, p.baud, p.parity, p.stopbits)
+        except (OSError, ValueError) as error:
+            raise TransportError(f"{self.describe()}: cannot connect: {error}") from None
+        self._wire = wire
         self._stale.reset()
         try:
             self._configure()
         except (TransportError, InfeasibleError):
-            self._client = None
-            client.close()
+            self._wire = None
+            wire.close()
             raise
 
     def _configure(self) -> None:
@@ -259,48 +274,62 @@ class ModbusTransport(FieldTransport):
         if offset >= 0:
             self._words[offset] = control.disable
         if self.combined:
-            rb, wb = self.read_block, self.write_block
-            response = self._configure_step("check FC23", self._client.readwrite_registers,
-                                            read_address=rb.start, read_count=rb.count,
-                                            write_address=wb.start, values=self._words)
-            if response is None and self._exception == 1:
+            if self._configure_step("check FC23", self._fc23()) is None and self._exception == 1:
                 self._fall_back_from_fc23()
         if offset >= 0:
             for word in (control.reset, control.disable):
                 self._words[offset] = word
-                if self._configure_step(f"write control word 0x{word:04X}", self._client.write_registers,
-                                        self.write_block.start, self._words) is None:
+                if self._configure_step(f"write control word 0x{word:04X}", self._fc16()) is None:
                     raise TransportError(f"{self.describe()}: the drive refused control word 0x{word:04X} "
                                          f"(register {control.address}): {self.last_device_error}")
             self._words[offset] = control.enable
 
     def start_exchange(self) -> None:
         """Write the drive's communication timeout (``comm_timeout``): from now on it supervises the runtime."""
-        if self.params.comm_timeout is not None and self._client is not None:
+        if self.params.comm_timeout is not None and self._wire is not None:
             self._write_comm_timeout()
             self._armed = True
 
     def _write_comm_timeout(self) -> None:
         timeout = self.params.comm_timeout
         if self._configure_step(f"write the communication timeout (register {timeout.address})",
-                                self._client.write_register, timeout.address, timeout.counts()) is None:
+                                struct.pack(">BHH", 6, timeout.address, timeout.counts())) is None:
             raise TransportError(f"{self.describe()}: the drive refused its communication timeout "
                                  f"(register {timeout.address}): {self.last_device_error}")
 
-    def _configure_step(self, what: str, request: Any, *args: Any, **kwargs: Any) -> Any:
-        """One set-up transaction, repeated while it times out for up to ``SETUP_TIME`` (in the scan: 10 budgets).
+    def _configure_step(self, what: str, pdu: bytes) -> bytes | None:
+        """One set-up transaction, repeated while it gets no valid answer for up to ``SETUP_TIME`` (in the scan: 10 budgets).
 
-        Returns the response, or None after a device exception; TransportError when no valid answer came.
+        A timeout, a late reply (discarded by the wire) and a damaged reply are
+        retried alike.  Returns the reply PDU, or None after a device
+        exception; TransportError (one line: what was asked, what came, what
+        was late and by how much) when no valid answer came in time.
         """
-        give_up = time.monotonic() + self._setup_time
+        started = time.monotonic()
+        give_up = started + self._setup_time
+        wire = self._wire
+        late_before, tries, wait = wire.late, 0, self.timeout
         while True:
-            status, response = self._transact(request, *args, **kwargs)
+            status, reply = self._transact(pdu, min(wait, max(self.timeout, give_up - time.monotonic())))
+            tries += 1
+            wait *= 2.0   # a slow drive still gets through set-up; the scan then books its timeouts
             if status == Status.DEVICE_EXCEPTION:
                 return None
             if status == Status.OK:
-                return response
-            if status != Status.TIMEOUT or time.monotonic() >= give_up:
-                raise TransportError(f"{self.describe()}: no valid answer to {what}: {status.name.lower()}")
+                if wire.last_reply_time > self.timeout and not self._slow_said:
+                    self._slow_said = True
+                    self.warnings.append(f"{self.describe()} answered {what} in {wire.last_reply_time * 1e3:.1f} ms, "
+                                         f"longer than the I/O budget of {self.timeout * 1e3:g} ms (io_budget x "
+                                         f"scan.period): expect timeouts and late replies in the scan")
+                return reply
+            if status == Status.DISCONNECTED or time.monotonic() >= give_up:
+                late = wire.late - late_before
+                raise TransportError(
+                    f"{self.describe()}: no valid answer to {what} in {tries} tries within "
+                    f"{self._setup_time:g} s (waits from {self.timeout * 1e3:g} ms, doubling): last {status.name.lower()}"
+                    + (f"; {late} late {'reply' if late == 1 else 'replies'} discarded, the last "
+                       f"{wire.late_by * 1e3:.1f} ms after its timeout: the drive answers slower than the "
+                       f"I/O budget (io_budget x scan.period)" if late else ""))
 
     def reconnect(self) -> bool:
         """Reconnect inside the scan: each set-up transaction may take 10 I/O budgets, not ``SETUP_TIME``."""
@@ -320,82 +349,100 @@ class ModbusTransport(FieldTransport):
                                   f"{exception_text(1)}) and FC3 + FC16 do not fit: {error}; "
                                   f"use a device with FC23 or a longer scan.period with ?combined=0") from None
         self.warnings.append(f"{self.describe()} refuses FC23 ({exception_text(1)}): falling back to FC3 + FC16 "
-                             f"({self.estimate().arithmetic}); say ?combined=0 (io.links.{self.name}.combined: "
-                             f"false) to skip the check")
+                             f"sharing one I/O budget ({self.estimate().arithmetic}); say ?combined=0 "
+                             f"(io.links.{self.name}.combined: false) to skip the check")
 
     def _close(self) -> None:
-        client, self._client = self._client, None
-        if client is None:
+        wire, self._wire = self._wire, None
+        if wire is None:
             return
-        p = self.params
-        if client.connected and self.write_block is not None:
-            # the last (safe) outputs are still to reach the drive in combined mode; then disable it
-            if p.control_word is not None:
-                self._words[self.write_block.offset(p.control_word.address)] = p.control_word.disable
-            try:
-                client.write_registers(self.write_block.start, self._words, device_id=p.device_id)
-            except Exception:  # noqa: BLE001 - closing a broken link must not raise
-                pass
-            if p.control_word is not None:
-                self._words[self.write_block.offset(p.control_word.address)] = p.control_word.enable
-        client.close()
-
-    def _drain(self) -> None:
-        """Drop late replies to timed-out requests so they are not taken for this scan's."""
-        sock = getattr(self._client, "socket", None)
-        if self.name == "modbus-tcp" and sock is not None:
-            sock.setblocking(False)
-            try:
-                while sock.recv(4096):
-                    pass
-            except (BlockingIOError, InterruptedError):
-                pass
-            except OSError:
-                pass
-
-    def _transact(self, request: Any, *args: Any, **kwargs: Any) -> tuple[Status, Any]:
-        from pymodbus.exceptions import ConnectionException, ModbusException
-
-        client = self._client
-        if client is None or not client.connected:
-            return Status.DISCONNECTED, None
-        self._drain()
-        self._received = 0
-        self._exception = 0
+        self._wire = wire
         try:
-            response = request(*args, device_id=self.params.device_id, **kwargs)
-        except ConnectionException:
-            if client.connected:  # a serial write that timed out: the port is still there
-                return Status.TIMEOUT, None
+            if wire.connected and self.write_block is not None:
+                self.shutdown = self._disable()
+        finally:
+            self._wire = None
+            self._late_before += wire.late
+            wire.close()
+
+    def _disable(self) -> Shutdown:
+        """Write the safe outputs and the disable; wait for the acknowledgement up to ``DISABLE_TIME``, retrying."""
+        p = self.params
+        control = p.control_word
+        offset = self.write_block.offset(control.address) if control is not None else -1
+        if offset >= 0:
+            self._words[offset] = control.disable
+        what = "safe outputs" + (f" and control word 0x{control.disable:04X}" if control else "")
+        started = time.monotonic()
+        give_up = started + DISABLE_TIME
+        tries, status = 0, Status.TIMEOUT
+        while time.monotonic() < give_up:
+            tries += 1
+            status, _ = self._transact(self._fc16(), max(self.timeout, min(0.1, give_up - time.monotonic())))
+            if status in (Status.OK, Status.DEVICE_EXCEPTION, Status.DISCONNECTED):
+                break
+        if offset >= 0:
+            self._words[offset] = control.enable
+        took = time.monotonic() - started
+        enabled = self._still_enabled(give_up) if p.status_word is not None else None
+        state = {True: f"; its status word 0x{self.status_word:04X} says still enabled",
+                 False: f"; status word 0x{self.status_word:04X}: disabled", None: ""}[enabled]
+        if status == Status.OK:
+            return Shutdown(True, enabled, f"{self.describe()}: {what} confirmed by the drive in "
+                                           f"{took * 1e3:.1f} ms ({tries} {'try' if tries == 1 else 'tries'}){state}")
+        reason = self.last_device_error if status == Status.DEVICE_EXCEPTION else status.name.lower()
+        return Shutdown(False, enabled if enabled is not None else (True if control else None),
+                        f"{self.describe()}: {what} NOT confirmed by the drive within {DISABLE_TIME:g} s "
+                        f"({tries} {'try' if tries == 1 else 'tries'}, last {reason}){state}")
+
+    def _still_enabled(self, give_up: float) -> bool:
+        """Read the status word back (until ``give_up``); True when the drive's last word says operation enabled."""
+        address = self.params.status_word.address
+        while True:
+            status, reply = self._transact(struct.pack(">BHH", 3, address, 1),
+                                           max(self.timeout, min(0.1, give_up - time.monotonic())))
+            if status == Status.OK and len(reply) == 4:
+                self.status_word = struct.unpack_from(">H", reply, 2)[0]
+                break
+            if status == Status.DISCONNECTED or time.monotonic() >= give_up:
+                break
+        return self.status_word & ENABLED_MASK == ENABLED_STATE
+
+    def _fc23(self) -> bytes:
+        rb, wb = self.read_block, self.write_block
+        words = self._words
+        return struct.pack(f">BHHHHB{len(words)}H", 23, rb.start, rb.count, wb.start, len(words), 2 * len(words),
+                           *words)
+
+    def _fc16(self) -> bytes:
+        words = self._words
+        return struct.pack(f">BHHB{len(words)}H", 16, self.write_block.start, len(words), 2 * len(words), *words)
+
+    def _transact(self, pdu: bytes, timeout: float | None = None) -> tuple[Status, bytes | None]:
+        """One request on the wire within ``timeout`` (default: the I/O budget)."""
+        wire = self._wire
+        if wire is None:
             return Status.DISCONNECTED, None
-        except (ModbusException, OSError, ValueError, TypeError, IndexError, KeyError):
-            # a reply that arrived but did not decode is a corrupted frame
-            if not client.connected:
-                return Status.DISCONNECTED, None
-            return (Status.CRC_ERROR if self._received else Status.TIMEOUT), None
-        if response.isError():
-            self._exception = code = getattr(response, "exception_code", 0)
-            self.last_device_error = (f"{exception_text(code)} to FC{response.function_code & 0x7F}"
-                                      if code else f"error response {response}")
-            return Status.DEVICE_EXCEPTION, None
-        return Status.OK, response
+        self._exception = 0
+        status, reply = wire.transact(self.params.device_id, pdu, self.timeout if timeout is None else timeout)
+        if status == Status.DEVICE_EXCEPTION:
+            self._exception = code = reply[1] if len(reply) > 1 else 0
+            self.last_device_error = f"{exception_text(code)} to FC{reply[0] & 0x7F}"
+        return status, reply
 
     def _read(self, t: float, raw_inputs: list[float]) -> Status:
-        client = self._client
         rb = self.read_block
         if self.combined:
-            wb = self.write_block
-            status, response = self._transact(client.readwrite_registers if client else None,
-                                              read_address=rb.start, read_count=rb.count,
-                                              write_address=wb.start, values=self._words)
+            status, reply = self._transact(self._fc23())
         else:
-            status, response = self._transact(client.read_holding_registers if client else None,
-                                              rb.start, count=rb.count)
+            started = time.monotonic()
+            status, reply = self._transact(struct.pack(">BHH", 3, rb.start, rb.count))
+            self._read_took = time.monotonic() - started
         if status:
             return status
-        words = response.registers
-        if len(words) < rb.count:
+        if len(reply) != 2 + 2 * rb.count or reply[1] != 2 * rb.count:
             return Status.CRC_ERROR
+        words = struct.unpack_from(f">{rb.count}H", reply, 2)
         decode = codecs.decode
         for i, (offset, kind, order) in enumerate(self._in_layout):
             raw_inputs[i] = float(decode(words, offset, kind, order))
@@ -415,9 +462,12 @@ class ModbusTransport(FieldTransport):
         for value, (offset, kind, order) in zip(raw_outputs, self._out_layout):
             encode(value, kind, order, words, offset)
         if self.combined:
-            return Status.OK if self._client is not None else Status.DISCONNECTED
-        client = self._client
-        status, _ = self._transact(client.write_registers if client else None, self.write_block.start, words)
+            return Status.OK if self._wire is not None else Status.DISCONNECTED
+        # FC16 gets what FC3 left of this scan's budget: the two never wait longer than one budget
+        left, self._read_took = self.timeout - self._read_took, 0.0
+        if left <= 0.0:
+            return Status.TIMEOUT
+        status, _ = self._transact(self._fc16(), left)
         return status
 
 

@@ -1,0 +1,303 @@
+"""The Modbus master's side of the wire: one request, its own reply, and every other reply named.
+
+A reply that arrives after its request timed out is not this request's.  On
+TCP the MBAP transaction id says whose it is; on RTU, which has none, the
+line does (a half-duplex line carries only the slave's answers): bytes that
+arrive between two transactions, and a frame with another slave address or
+function code, answer an earlier request.  Such a reply is discarded and
+counted as *late* (:attr:`Wire.late`, with how late the latest one was);
+only a frame that fails its checks (RTU CRC, an MBAP header that is not
+Modbus) is a CRC error.
+
+Both classes do blocking I/O with an explicit deadline, allocate a reply
+buffer per transaction (a few small bytes objects: the same cost as the
+pymodbus client they replace) and never raise inside the scan:
+:meth:`Wire.transact` returns ``(Status, reply PDU or None)``.
+"""
+
+from __future__ import annotations
+
+import select
+import socket
+import struct
+import time
+from collections import deque
+
+from rtctl.transports.base import Status
+
+MBAP = struct.Struct(">HHHB")
+#: timed-out requests remembered, so that their replies are known for late ones
+REMEMBERED = 64
+#: s a timed-out RTU request is still owed its reply (a slave that takes longer dropped it)
+OWED_FOR = 1.0
+
+
+def crc16(data: bytes | bytearray) -> int:
+    """Modbus RTU CRC-16 (poly 0xA001 reflected, init 0xFFFF); on the wire low byte first."""
+    crc = 0xFFFF
+    for byte in data:
+        crc ^= byte
+        for _ in range(8):
+            crc = (crc >> 1) ^ 0xA001 if crc & 1 else crc >> 1
+    return crc
+
+
+class Wire:
+    """What both framings count.
+
+    Attributes
+    ----------
+    late
+        Replies discarded because their request had already timed out.
+    late_by
+        s after its deadline the latest late reply came (0.0 when unknown: RTU
+        bytes found between transactions).
+    late_what
+        The request the latest late reply answered (``FC3``), for messages.
+    """
+
+    def __init__(self) -> None:
+        self.late = 0
+        self.late_by = 0.0
+        self.late_what = ""
+        #: s the current request had been waiting when its reply came (last OK transaction)
+        self.last_reply_time = 0.0
+
+    def _late(self, what: str, by: float) -> None:
+        self.late += 1
+        self.late_by = by
+        self.late_what = what
+
+    def late_text(self) -> str:
+        """``2 late replies, the last to FC3 12.3 ms after its timeout`` ("" when none)."""
+        if not self.late:
+            return ""
+        by = f" {self.late_by * 1e3:.1f} ms after its timeout" if self.late_by > 0.0 else " after its timeout"
+        return f"{self.late} late {'reply' if self.late == 1 else 'replies'}, the last to {self.late_what}{by}"
+
+
+class TcpWire(Wire):
+    """Modbus TCP master over one socket; replies matched by transaction id."""
+
+    def __init__(self, host: str, port: int, connect_timeout: float) -> None:
+        super().__init__()
+        self.sock = socket.create_connection((host, port), timeout=connect_timeout)
+        self.sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        self.sock.setblocking(False)
+        self._tid = 0
+        self._buffer = bytearray()
+        #: transaction id -> (function, deadline) of requests that timed out
+        self._timed_out: dict[int, tuple[int, float]] = {}
+        self.connected = True
+
+    def close(self) -> None:
+        self.connected = False
+        try:
+            self.sock.close()
+        except OSError:
+            pass
+
+    def transact(self, unit: int, pdu: bytes, timeout: float) -> tuple[Status, bytes | None]:
+        if not self.connected:
+            return Status.DISCONNECTED, None
+        self._tid = tid = self._tid % 0xFFFF + 1
+        self._timed_out.pop(tid, None)
+        started = time.monotonic()
+        deadline = started + timeout
+        try:
+            self._collect(0.0)   # replies that came since the last transaction are late: counted now
+            self._send(MBAP.pack(tid, 0, len(pdu) + 1, unit) + pdu, deadline)
+            while True:
+                status, reply = self._take(tid)
+                if status is not None:
+                    if status == Status.OK:
+                        self.last_reply_time = time.monotonic() - started
+                    return status, reply
+                if not self._collect(deadline - time.monotonic()):
+                    break
+        except (ConnectionError, OSError):
+            self.close()
+            return Status.DISCONNECTED, None
+        if len(self._buffer) >= 7:
+            transaction = MBAP.unpack_from(self._buffer)[0]
+            if transaction not in self._timed_out:   # our reply (or no one's) with a length that does not fit
+                self._buffer.clear()
+                return Status.CRC_ERROR, None
+        self._timed_out[tid] = (pdu[0], deadline)
+        while len(self._timed_out) > REMEMBERED:
+            del self._timed_out[next(iter(self._timed_out))]
+        return Status.TIMEOUT, None
+
+    def _send(self, frame: bytes, deadline: float) -> None:
+        view = memoryview(frame)
+        while view:
+            try:
+                sent = self.sock.send(view)
+            except BlockingIOError:
+                sent = 0
+            view = view[sent:]
+            if view:
+                if time.monotonic() >= deadline:
+                    raise TimeoutError("send")
+                select.select((), (self.sock,), (), max(0.0, deadline - time.monotonic()))
+
+    def _collect(self, wait: float) -> bool:
+        """Read what has arrived, waiting up to ``wait`` s for the first bytes; False when nothing came."""
+        if wait > 0.0 and not select.select((self.sock,), (), (), wait)[0]:
+            return False
+        got = False
+        while True:
+            try:
+                chunk = self.sock.recv(4096)
+            except (BlockingIOError, InterruptedError):
+                return got
+            if not chunk:
+                raise ConnectionError("closed by the device")
+            self._buffer += chunk
+            got = True
+
+    def _take(self, tid: int) -> tuple[Status | None, bytes | None]:
+        """This request's reply from the buffer, discarding (and counting) late ones; (None, None) when not yet."""
+        buffer = self._buffer
+        while len(buffer) >= 7:
+            transaction, protocol, length, _ = MBAP.unpack_from(buffer)
+            if protocol != 0 or not 2 <= length <= 254:
+                buffer.clear()   # not a Modbus frame: no boundary to resynchronise on
+                return Status.CRC_ERROR, None
+            if len(buffer) < 6 + length:
+                return None, None
+            pdu = bytes(buffer[7:6 + length])
+            del buffer[:6 + length]
+            if transaction == tid:
+                if pdu[0] & 0x80:
+                    return Status.DEVICE_EXCEPTION, pdu
+                return Status.OK, pdu
+            old = self._timed_out.pop(transaction, None)
+            if old is not None:
+                self._late(f"FC{old[0]}", time.monotonic() - old[1])
+            else:
+                return Status.CRC_ERROR, None   # a transaction id never sent or already answered
+        return None, None
+
+
+def rtu_reply_length(buffer: bytes | bytearray) -> int | None:
+    """Length of the RTU reply at the start of ``buffer`` from its function code; None when not known yet."""
+    if len(buffer) < 3:
+        return None
+    function = buffer[1]
+    if function & 0x80:
+        return 5
+    if function in (3, 4, 23):
+        return 5 + buffer[2]
+    return 8   # FC 6 and 16 echo address and value / quantity
+
+
+class RtuWire(Wire):
+    """Modbus RTU master on a serial port (pyserial); replies matched by slave address, function and timing.
+
+    RTU has no transaction id, and a slave answers its requests one after the
+    other, so timing tells the replies apart:
+
+    * frames on the line before a request is sent answer earlier requests:
+      late;
+    * after a request that timed out (its reply is owed, for at most
+      :data:`OWED_FOR` s), the master listens for the whole budget: of the
+      matching frames that come, the last is this request's reply and the ones
+      before it are late (a slave that dropped the owed reply sends one frame,
+      which is then this request's);
+    * a frame with another slave address or function code is late.
+
+    Only a frame that fails its CRC is a CRC error.
+    """
+
+    def __init__(self, port: str, baud: int, parity: str, stopbits: int) -> None:
+        super().__init__()
+        import serial
+
+        self.serial = serial.Serial(port, baud, parity=parity, stopbits=stopbits, timeout=0, write_timeout=1.0)
+        self._errors = (serial.SerialException, OSError)
+        self._buffer = bytearray()
+        #: (function, deadline) of the requests that timed out and whose reply has not come yet, oldest first
+        self._owed: deque[tuple[int, float]] = deque(maxlen=REMEMBERED)
+        self.connected = True
+
+    def close(self) -> None:
+        self.connected = False
+        try:
+            self.serial.close()
+        except OSError:
+            pass
+
+    def transact(self, unit: int, pdu: bytes, timeout: float) -> tuple[Status, bytes | None]:
+        if not self.connected:
+            return Status.DISCONNECTED, None
+        started = time.monotonic()
+        deadline = started + timeout
+        frame = bytes((unit,)) + pdu
+        owed = self._owed
+        while owed and started - owed[0][1] > OWED_FOR:
+            owed.popleft()   # a reply this late is not coming: the slave dropped it
+        try:
+            waiting = self.serial.in_waiting
+            if waiting:   # between transactions only late replies are on the line
+                self._buffer += self.serial.read(waiting)
+            self._discard_late(started)
+            self.serial.write(frame + struct.pack("<H", crc16(frame)))
+            fd = self.serial.fileno()
+            held: tuple[Status, bytes | None] | None = None
+            while True:
+                status, reply = self._take(unit, pdu[0])
+                if status is not None:
+                    if status == Status.CRC_ERROR or not owed:
+                        if status == Status.OK:
+                            self.last_reply_time = time.monotonic() - started
+                        return status, reply
+                    if held is not None:   # a second frame came: the one held answered an earlier request
+                        self._count_late(held[1][0] & 0x7F, time.monotonic())
+                    held = status, reply
+                    continue
+                left = deadline - time.monotonic()
+                if left <= 0.0 or not select.select((fd,), (), (), left)[0]:
+                    break
+                self._buffer += self.serial.read(self.serial.in_waiting or 1)
+        except self._errors:
+            self.close()
+            return Status.DISCONNECTED, None
+        if held is not None:   # the last frame of the budget is this request's; the line is in step again
+            owed.clear()
+            if held[0] == Status.OK:
+                self.last_reply_time = time.monotonic() - started
+            return held
+        owed.append((pdu[0], deadline))
+        return Status.TIMEOUT, None
+
+    def _discard_late(self, now: float) -> None:
+        """Whole frames in the buffer before a request is sent: late replies; anything else is line noise, dropped."""
+        buffer = self._buffer
+        while (length := rtu_reply_length(buffer)) is not None and len(buffer) >= length:
+            frame = bytes(buffer[:length])
+            del buffer[:length]
+            if crc16(frame[:-2]) != struct.unpack("<H", frame[-2:])[0]:
+                break
+            self._count_late(frame[1] & 0x7F, now)
+        buffer.clear()
+
+    def _count_late(self, function: int, now: float) -> None:
+        owed = self._owed
+        due = owed.popleft()[1] if owed else 0.0
+        self._late(f"FC{function}", now - due if due else 0.0)
+
+    def _take(self, unit: int, function: int) -> tuple[Status | None, bytes | None]:
+        buffer = self._buffer
+        while (length := rtu_reply_length(buffer)) is not None and len(buffer) >= length:
+            frame = bytes(buffer[:length])
+            del buffer[:length]
+            if crc16(frame[:-2]) != struct.unpack("<H", frame[-2:])[0]:
+                buffer.clear()
+                return Status.CRC_ERROR, None
+            if frame[0] != unit or frame[1] & 0x7F != function:
+                self._count_late(frame[1] & 0x7F, time.monotonic())   # an earlier request's answer
+                continue
+            pdu = frame[1:-2]
+            return (Status.DEVICE_EXCEPTION if pdu[0] & 0x80 else Status.OK), pdu
+        return None, None
