@@ -25,6 +25,7 @@ from rtctl.image import ProcessImage
 from rtctl.plant.model import PlantModel, integrate, rk4_step
 from rtctl.profile.fields import number, option, quantity
 from rtctl.transports.base import Status, Transport
+from rtctl.transports.link import link_params, parse_url
 from rtctl.units import UNITS, parse_quantity
 
 #: version of this surface (semantic versioning): major.minor
@@ -35,8 +36,8 @@ _LAZY = {"blocks": "rtctl.blocks", "testing": "rtctl.testing", "plugins": "rtctl
 
 __all__ = [
     "API_VERSION", "ConfigError", "DesignError", "PlantModel", "ProcessImage", "Program", "RtctlError",
-    "Status", "Transport", "TransportError", "UNITS", "integrate", "number", "option", "parse_quantity",
-    "quantity", "rk4_step", *_LAZY,
+    "Status", "Transport", "TransportError", "UNITS", "integrate", "link_params", "number", "option", "parse_quantity",
+    "parse_url", "quantity", "rk4_step", *_LAZY,
 ]
 
 

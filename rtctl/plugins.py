@@ -47,14 +47,17 @@ import hashlib
 import importlib
 import importlib.metadata
 import importlib.util
+import inspect
 import os
 import sys
 import traceback
+import types
+import typing
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from rtctl.errors import ConfigError
+from rtctl.errors import ConfigError, RtctlError
 
 #: kind -> entry-point group
 GROUPS: dict[str, str] = {
@@ -69,6 +72,8 @@ WORDS: dict[str, str] = {"plant": "plant model", "program": "controller kind", "
 #: the distribution whose entry points are rtctl's built-ins
 BUILT_IN = "rtctl"
 _RTCTL_ROOT = str(Path(__file__).resolve().parent)
+#: the standard library's files (dataclasses' generated __init__, importlib): left out of a user's traceback
+_LIBRARY_FILES = (str(Path(dataclasses.__file__).parent) + os.sep,)
 
 
 class PluginError(ConfigError):
@@ -101,12 +106,34 @@ class Plugin:
         return _load(self)
 
     def summary(self) -> str:
-        """The target's one-line summary (its ``summary`` attribute or the first line of its docstring)."""
+        """The target's one-line summary.
+
+        Its ``summary`` attribute; for a factory whose return annotation is a
+        class, that class's ``summary``; else the first line of the docstring
+        (the factory's, then its class's).
+        """
         target = self.load()
-        text = getattr(target, "summary", None)
-        if not isinstance(text, str) or not text:
-            text = (getattr(target, "__doc__", None) or "").strip()
-        return text.splitlines()[0] if text else ""
+        candidates = [target]
+        if not isinstance(target, type) and callable(target):
+            try:
+                returned = typing.get_type_hints(target).get("return")
+            except Exception:  # an annotation that does not resolve: the docstring is enough
+                returned = None
+            if isinstance(returned, type):
+                candidates.insert(0, returned)
+        for candidate in candidates:
+            text = getattr(candidate, "summary", None)
+            if isinstance(text, str) and text.strip():
+                return text.strip().splitlines()[0]
+        for candidate in reversed(candidates):
+            text = (getattr(candidate, "__doc__", None) or "").strip()
+            if text:
+                return text.splitlines()[0].replace("``", "")
+        return ""
+
+    @property
+    def is_built_in(self) -> bool:
+        return self.origin == "built-in"
 
 
 # -- entry points ----------------------------------------------------------------------------
@@ -129,6 +156,11 @@ def available(kind: str) -> list[Plugin]:
     """Every installed plugin of ``kind`` (built-in first, then by name); clashing names appear once each."""
     plugins = [p for group in _entry_points(kind).values() for p in group]
     return sorted(plugins, key=lambda p: (p.origin != "built-in", p.name, p.origin))
+
+
+def claims(kind: str, name: str) -> tuple[Plugin, ...]:
+    """Every installed plugin named ``name`` (more than one: a clash, shown by ``rtctl plugins``)."""
+    return _entry_points(kind).get(name, ())
 
 
 def is_reference(text: str) -> bool:
@@ -167,20 +199,24 @@ def find(kind: str, reference: str, origin: str | os.PathLike | None = None) -> 
     if where.endswith(".py") or "/" in where or os.sep in where:
         path = Path(where)
         if not path.is_absolute():
-            path = _base(origin) / path
+            path = import_root(origin) / path
         return Plugin(kind, reference, f"{path}:{attribute}", f"file {path}")
     if not all(part.isidentifier() for part in where.split(".")):
         raise PluginError(f"{word} reference {reference!r}: {where!r} is not a module name "
                           "(a file is written ./file.py:attribute)")
-    return Plugin(kind, reference, reference, f"module {where} (import root {_base(origin)})")
+    return Plugin(kind, reference, reference, f"module {where} (import root {import_root(origin)})")
 
 
 def resolve(kind: str, reference: str, origin: str | os.PathLike | None = None) -> Any:
     """Import and return the target ``reference`` names, checked for ``kind``."""
+    return _resolved(kind, reference, origin)[1]
+
+
+def _resolved(kind: str, reference: str, origin: str | os.PathLike | None) -> tuple[Plugin, Any]:
     plugin = find(kind, reference, origin)
     if not plugin.origin.startswith("file "):
-        _add_import_root(_base(origin))
-    return plugin.load()
+        _add_import_root(import_root(origin))
+    return plugin, plugin.load()
 
 
 def params_type(kind: str, reference: str, origin: str | os.PathLike | None = None) -> type:
@@ -196,12 +232,72 @@ def params_type(kind: str, reference: str, origin: str | os.PathLike | None = No
     if not (isinstance(params, type) and dataclasses.is_dataclass(params)):
         raise PluginError(f"{WORDS[kind]} {reference!r}: its Params is {_described(params)}, expected a dataclass "
                           "(@dataclass(frozen=True, kw_only=True) with fields from rtctl.api)")
+    problem = _params_problem(params)
+    if problem:
+        raise PluginError(f"{WORDS[kind]} {reference!r}: {params.__module__}.{params.__qualname__} {problem}")
     return params
+
+
+def build(kind: str, reference: str, origin: str | os.PathLike | None, *args: Any, **kwargs: Any) -> Any:
+    """Resolve ``reference`` and call its target with ``args`` (a factory, a class): the built object.
+
+    rtctl's own errors (:class:`~rtctl.errors.RtctlError`, e.g. a design a
+    factory refuses) pass unchanged.  Anything else a user's plugin raises is
+    one :class:`PluginError` line naming the reference, with the plugin's own
+    traceback below it; a built-in's exception (a bug in rtctl) propagates.
+    """
+    plugin, target = _resolved(kind, reference, origin)
+    try:
+        built = target(*args, **kwargs)
+    except RtctlError:
+        raise
+    except Exception as exc:
+        if plugin.is_built_in:
+            raise
+        what = "building it" if isinstance(target, type) else "in its factory"
+        raise _failure(plugin, exc, what) from None
+    if kind in _BUILT_TYPES:
+        expected = _contract(kind)
+        if not isinstance(built, expected):
+            raise PluginError(f"{WORDS[kind]} {reference!r}: {_described(target)} returned {_described(built)}, "
+                              f"expected a {expected.__name__}")
+    return built
+
+
+def user_code_error(params: type, exc: BaseException) -> PluginError | None:
+    """The error for ``exc`` raised by a user's ``Params`` (its ``__post_init__``); None for rtctl's own."""
+    module = sys.modules.get(params.__module__)
+    if isinstance(exc, RtctlError) or _is_rtctl_file(getattr(module, "__file__", None) or ""):
+        return None
+    plugin = Plugin("params", params.__qualname__, f"{params.__module__}:{params.__qualname__}",
+                    f"module {params.__module__}")
+    return _failure(plugin, exc, "checking its settings")
+
+
+# -- user modules shipped from another machine (a Dask worker's copies) ----------------------
+
+#: folder on the machine that shipped the files -> the folder holding their copies here (a Dask worker)
+_SHIPPED: dict[str, str] = {}
+
+
+def add_shipped(folder: str, copy: str) -> None:
+    """Files from ``folder`` (on the machine that shipped them) are at ``copy`` here; ``copy`` joins sys.path."""
+    _SHIPPED[folder] = copy
+    if copy not in sys.path:
+        sys.path.insert(0, copy)
+
+
+def _shipped_copy(path: Path) -> Path:
+    for folder, copy in _SHIPPED.items():
+        if path.is_relative_to(folder):
+            return Path(copy) / path.relative_to(folder)
+    return path
 
 
 # -- loading --------------------------------------------------------------------------------
 
-def _base(origin: str | os.PathLike | None) -> Path:
+def import_root(origin: str | os.PathLike | None) -> Path:
+    """The folder references are relative to: the profile's (``origin`` its file), else the working directory."""
     if origin is None or str(origin) == "":
         return Path.cwd()
     path = Path(origin)
@@ -242,6 +338,8 @@ def _load(plugin: Plugin) -> Any:
 
 def _import_file(plugin: Plugin, path: Path) -> Any:
     word = WORDS[plugin.kind]
+    if not path.is_file():
+        path = _shipped_copy(path)
     if not path.is_file():
         raise PluginError(f"{word} {plugin.name!r}: no such file {path}")
     name = path.stem
@@ -286,31 +384,45 @@ def _same_bytes(a: Path, b: Path) -> bool:
         return False
 
 
-def _failure(plugin: Plugin, exc: BaseException) -> PluginError:
-    """One line naming the reference, then the user's own traceback (rtctl's and importlib's frames left out)."""
+def _is_rtctl_file(filename: str) -> bool:
+    return filename.startswith(_RTCTL_ROOT + os.sep)
+
+
+def _failure(plugin: Plugin, exc: BaseException, what: str = "while importing") -> PluginError:
+    """One line naming the reference, then the user's own traceback (rtctl's, importlib's, Dask's frames left out)."""
     frames = [f for f in traceback.extract_tb(exc.__traceback__)
-              if not f.filename.startswith(_RTCTL_ROOT) and "importlib" not in f.filename
-              and not f.filename.startswith("<frozen")]
+              if not _is_rtctl_file(f.filename) and not f.filename.startswith(_LIBRARY_FILES)
+              and not f.filename.startswith("<frozen") and "/importlib/" not in f.filename]
     lines = traceback.format_list(frames) + traceback.format_exception_only(type(exc), exc)
     text = "".join(lines).rstrip()
-    return PluginError(f"{WORDS[plugin.kind]} {plugin.name!r} raised while importing "
-                       f"({plugin.origin}):\nTraceback (most recent call last):\n{text}")
+    first = "".join(traceback.format_exception_only(type(exc), exc)).strip().splitlines()[-1]
+    word = WORDS.get(plugin.kind, "Params")
+    return PluginError(f"{word} {plugin.name!r} raised {type(exc).__name__} {what} ({plugin.origin}): "
+                       f"{first.partition(': ')[2] or first}\nTraceback (most recent call last):\n{text}")
+
+
+#: the kinds whose target builds an object, and the contract that object fulfils
+_BUILT_TYPES = {"plant": ("rtctl.plant.model", "PlantModel"), "program": ("rtctl.control.program", "Program"),
+                "transport": ("rtctl.transports.base", "Transport")}
+
+
+def _contract(kind: str) -> type:
+    module, name = _BUILT_TYPES[kind]
+    return getattr(importlib.import_module(module), name)
 
 
 def _check_type(plugin: Plugin, target: Any) -> None:
     kind, word = plugin.kind, WORDS[plugin.kind]
     if kind == "machine":
         return
+    base = _contract(kind)
     if kind == "plant":
-        from rtctl.plant.model import PlantModel
-
-        if not (isinstance(target, type) and issubclass(target, PlantModel)):
+        if not (isinstance(target, type) and issubclass(target, base)):
             raise PluginError(f"{word} {plugin.name!r}: expected a PlantModel subclass, found {_described(target)}")
+        if inspect.isabstract(target):
+            missing = ", ".join(sorted(target.__abstractmethods__))
+            raise PluginError(f"{word} {plugin.name!r}: {_described(target)} does not define {missing}")
         return
-    if kind == "program":
-        from rtctl.control.program import Program as base
-    else:
-        from rtctl.transports.base import Transport as base
     if isinstance(target, type):
         if not issubclass(target, base):
             raise PluginError(f"{word} {plugin.name!r}: expected a {base.__name__} subclass or a factory "
@@ -318,6 +430,55 @@ def _check_type(plugin: Plugin, target: Any) -> None:
     elif not callable(target):
         raise PluginError(f"{word} {plugin.name!r}: expected a {base.__name__} subclass or a factory function, "
                           f"found {_described(target)}")
+
+
+#: the field types a profile value converts to (rtctl.profile.loader), besides Literal, unions with None,
+#: tuples, dict[str, X] and nested dataclasses
+_SCALARS = (bool, int, float, str)
+
+
+@functools.cache
+def _params_problem(params: type) -> str:
+    """Why the loader cannot fill ``params`` from a profile ("" when it can)."""
+    try:
+        hints = typing.get_type_hints(params)
+    except Exception as exc:  # an annotation naming something that is not imported
+        return f"has an annotation that does not resolve ({type(exc).__name__}: {exc})"
+    for field in dataclasses.fields(params):
+        if not field.init:
+            continue
+        bad = _unconvertible(hints.get(field.name, Any))
+        if bad is not None:
+            return (f"field {field.name!r} has type {_type_name(bad)}, which a profile value cannot give "
+                    "(expected bool, int, float, str, Literal[...], tuple[...], dict[str, ...], X | None "
+                    "or a dataclass of these)")
+    return ""
+
+
+def _unconvertible(tp: Any, depth: int = 0) -> Any:
+    """The part of type ``tp`` the profile loader cannot convert to, or None."""
+    if tp is Any or tp in _SCALARS or depth > 8:
+        return None
+    origin, args = typing.get_origin(tp), typing.get_args(tp)
+    if origin is typing.Literal:
+        return None
+    if origin in (typing.Union, types.UnionType):
+        options = [a for a in args if a is not type(None)]
+        return tp if len(options) != 1 else _unconvertible(options[0], depth + 1)
+    if origin is tuple:
+        inner = args[:1] if len(args) == 2 and args[1] is Ellipsis else args
+        return next((bad for a in inner if (bad := _unconvertible(a, depth + 1)) is not None), None) if inner else tp
+    if origin is dict:
+        if not args or args[0] is not str:
+            return tp
+        return _unconvertible(args[1], depth + 1)
+    if isinstance(tp, type) and dataclasses.is_dataclass(tp):
+        return None if not _params_problem(tp) else tp
+    return tp
+
+
+def _type_name(tp: Any) -> str:
+    return tp.__qualname__ if isinstance(tp, type) and not typing.get_args(tp) else repr(tp).replace("typing.", "")
 
 
 def _described(value: Any) -> str:

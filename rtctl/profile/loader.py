@@ -416,7 +416,12 @@ class _Converter:
             kwargs[name] = self.convert(value[name], field_type, sub, dict(field.metadata), unit)
         try:
             return tp(**kwargs)
-        except (TypeError, ValueError) as exc:
+        except Exception as exc:
+            user = plugins.user_code_error(tp, exc)
+            if user is not None:        # a user's Params refused its settings: its traceback, behind the line
+                raise self.plugin_error(keypath, user) from None
+            if not isinstance(exc, (TypeError, ValueError)):
+                raise
             raise self.error(keypath, f"consistent {tp.__name__} settings", f"<{exc}>") from None
 
     def plugin_params(self, tp: type, value: dict, keypath: tuple) -> type:
@@ -452,7 +457,16 @@ def _check_cross_references(profile: Profile, converter: _Converter) -> None:
     for i, name in enumerate(names):
         if name in names[:i]:
             raise converter.error(("io",), "unique channel names", name)
-    model = plugins.resolve("plant", profile.plant.model, profile.path)
+    try:
+        model = plugins.resolve("plant", profile.plant.model, profile.path)
+    except ConfigError as exc:
+        raise converter.plugin_error(("plant", "model"), exc) from None
+    try:
+        scheme = profile.io.backend.split("://", 1)[0]
+        if not plugins.find("transport", scheme, profile.path).is_built_in:
+            plugins.resolve("transport", scheme, profile.path)  # a user's: imported and checked now
+    except ConfigError as exc:
+        raise converter.plugin_error(("io", "backend"), exc) from None
     for i, channel in enumerate(profile.io.inputs):
         if channel.source not in model.output_names:
             raise converter.error(("io", "inputs", i, "signal"),

@@ -35,16 +35,15 @@ def build_transport(profile: Profile, url: str | None = None, **sim_options) -> 
     """The transport ``url`` (or ``io.backend``) names; ``sim_options`` go to the sim backend."""
     backend = url or profile.io.backend
     scheme = transport_scheme(backend)
-    factory = plugins.resolve("transport", scheme, profile.path)
     if scheme == "sim":
-        return factory(backend, profile, **sim_options)
-    return factory(backend, profile)
+        return plugins.build("transport", scheme, profile.path, backend, profile, **sim_options)
+    return plugins.build("transport", scheme, profile.path, backend, profile)
 
 
 def build_program(profile: Profile, controller: str | None = None) -> Program:
     """Design and build the named controller (the profile's default when None)."""
     config = profile.controller_config(controller)
-    return plugins.resolve("program", config.kind, profile.path)(config.params, profile)
+    return plugins.build("program", config.kind, profile.path, config.params, profile)
 
 
 def new_image(profile: Profile) -> ProcessImage:

@@ -86,8 +86,7 @@ class SimTransport(Transport):
                  link: LinkImpairment | None = None) -> None:
         io = profile.io
         super().__init__([c.name for c in io.inputs], [c.name for c in io.outputs])
-        model_class = plugins.resolve("plant", profile.plant.model, profile.path)
-        self.model = model_class(profile.plant.params)
+        self.model = plugins.build("plant", profile.plant.model, profile.path, profile.plant.params)
         self.max_step = profile.plant.max_step
         start = dict(profile.plant.initial or {})
         start.update(initial or {})
