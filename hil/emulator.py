@@ -63,7 +63,8 @@ class PlantEmulator:
             raise ConfigError(f"emulator oversample must be >= 1 (a rate >= the controller's), got {oversample}")
         self.profile = profile
         if plant is None:
-            plant = plugins.build("plant", profile.plant.model, profile.path, profile.plant.params)
+            plant = plugins.build("plant", profile.plant.model, profile.path, profile.plant.params,
+                                  key=("plant", "model"))
         self.plant = plant
         self.period = profile.scan.period
         self.tick_period = profile.scan.period / oversample

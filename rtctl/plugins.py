@@ -149,7 +149,7 @@ def _entry_points(kind: str) -> dict[str, tuple[Plugin, ...]]:
         plugin = Plugin(kind, point.name, point.value, origin)
         if plugin not in found.setdefault(point.name, []):
             found[point.name].append(plugin)
-    return {name: tuple(plugins) for name, plugins in found.items()}
+    return {name: tuple(sorted(plugins, key=lambda p: p.origin != "built-in")) for name, plugins in found.items()}
 
 
 def available(kind: str) -> list[Plugin]:
@@ -238,15 +238,21 @@ def params_type(kind: str, reference: str, origin: str | os.PathLike | None = No
     return params
 
 
-def build(kind: str, reference: str, origin: str | os.PathLike | None, *args: Any, **kwargs: Any) -> Any:
+def build(kind: str, reference: str, origin: str | os.PathLike | None, *args: Any, key: tuple = (),
+          **kwargs: Any) -> Any:
     """Resolve ``reference`` and call its target with ``args`` (a factory, a class): the built object.
 
-    rtctl's own errors (:class:`~rtctl.errors.RtctlError`, e.g. a design a
-    factory refuses) pass unchanged.  Anything else a user's plugin raises is
-    one :class:`PluginError` line naming the reference, with the plugin's own
+    ``key`` is the profile key that names ``reference`` (``("plant", "model")``):
+    an error then starts with the profile's file, line and key.  rtctl's own
+    errors (:class:`~rtctl.errors.RtctlError`, e.g. a design a factory refuses)
+    pass unchanged.  Anything else a user's plugin raises is one
+    :class:`PluginError` line naming the reference, with the plugin's own
     traceback below it; a built-in's exception (a bug in rtctl) propagates.
     """
-    plugin, target = _resolved(kind, reference, origin)
+    try:
+        plugin, target = _resolved(kind, reference, origin)
+    except PluginError as exc:
+        raise _located(exc, origin, key) from None
     try:
         built = target(*args, **kwargs)
     except RtctlError:
@@ -255,23 +261,36 @@ def build(kind: str, reference: str, origin: str | os.PathLike | None, *args: An
         if plugin.is_built_in:
             raise
         what = "building it" if isinstance(target, type) else "in its factory"
-        raise _failure(plugin, exc, what) from None
+        raise _located(_failure(plugin, exc, what), origin, key) from None
     if kind in _BUILT_TYPES:
         expected = _contract(kind)
         if not isinstance(built, expected):
-            raise PluginError(f"{WORDS[kind]} {reference!r}: {_described(target)} returned {_described(built)}, "
-                              f"expected a {expected.__name__}")
+            raise _located(PluginError(f"{WORDS[kind]} {reference!r}: {_described(target)} returned "
+                                       f"{_described(built)}, expected a {expected.__name__}"), origin, key)
     return built
 
 
-def user_code_error(params: type, exc: BaseException) -> PluginError | None:
-    """The error for ``exc`` raised by a user's ``Params`` (its ``__post_init__``); None for rtctl's own."""
+def _located(exc: PluginError, origin: str | os.PathLike | None, key: tuple) -> PluginError:
+    """``exc`` behind the profile's ``file:line: key:`` (as the loader writes it)."""
+    if not key or origin is None:
+        return exc
+    from rtctl.profile.loader import locate
+
+    return PluginError(f"{locate(str(origin), key)}: {exc}")
+
+
+def user_code_error(params: type, exc: BaseException, kind: str | None = None,
+                    reference: str | None = None) -> PluginError | None:
+    """The error for ``exc`` raised by a user's ``Params`` (its ``__post_init__``); None for rtctl's own.
+
+    ``kind`` and ``reference`` name the plugin whose Params it is, when known.
+    """
     module = sys.modules.get(params.__module__)
     if isinstance(exc, RtctlError) or _is_rtctl_file(getattr(module, "__file__", None) or ""):
         return None
-    plugin = Plugin("params", params.__qualname__, f"{params.__module__}:{params.__qualname__}",
-                    f"module {params.__module__}")
-    return _failure(plugin, exc, "checking its settings")
+    name = f"{params.__module__}.{params.__qualname__}"
+    plugin = Plugin(kind or "params", reference or name, name, f"module {params.__module__}")
+    return _failure(plugin, exc, f"in {params.__qualname__}.__post_init__" if reference else "checking its settings")
 
 
 # -- user modules shipped from another machine (a Dask worker's copies) ----------------------
@@ -392,7 +411,7 @@ def _failure(plugin: Plugin, exc: BaseException, what: str = "while importing") 
     """One line naming the reference, then the user's own traceback (rtctl's, importlib's, Dask's frames left out)."""
     frames = [f for f in traceback.extract_tb(exc.__traceback__)
               if not _is_rtctl_file(f.filename) and not f.filename.startswith(_LIBRARY_FILES)
-              and not f.filename.startswith("<frozen") and "/importlib/" not in f.filename]
+              and not f.filename.startswith("<") and "/importlib/" not in f.filename]
     lines = traceback.format_list(frames) + traceback.format_exception_only(type(exc), exc)
     text = "".join(lines).rstrip()
     first = "".join(traceback.format_exception_only(type(exc), exc)).strip().splitlines()[-1]

@@ -135,6 +135,16 @@ def convert_field(params_type: type, name: str, text: str, where: str) -> Any:
         raise ConfigError(f"{where}{text}: {str(exc).split(': ', 2)[-1]}") from None
 
 
+def locate(path: str, keypath: tuple) -> str:
+    """``file:line: dotted.key`` of ``keypath`` in the profile at ``path`` (for errors found after loading)."""
+    try:
+        _, marks = _read_yaml(Path(path))
+    except ConfigError:
+        marks = {}
+    where = _Converter(path, marks).error(keypath, "", "").args[0].split(": ", 1)[0]
+    return f"{where}: {_dotted(keypath)}"
+
+
 # -- YAML with line numbers -----------------------------------------------------------
 
 #: the largest profile file read, bytes, and the most YAML nodes (after aliases) and nesting levels in it
@@ -288,6 +298,8 @@ class _Converter:
     def __init__(self, filename: str, marks: dict[tuple, int]) -> None:
         self.filename = filename
         self.marks = marks
+        #: a plugin's Params type -> (kind, reference) of the plugin, for errors its __post_init__ raises
+        self.plugins_of: dict[type, tuple[str, str]] = {}
 
     def error(self, keypath: tuple, expected: str, found: Any) -> ConfigError:
         line = None
@@ -302,7 +314,7 @@ class _Converter:
     def plugin_error(self, keypath: tuple, exc: ConfigError) -> ConfigError:
         """A plugin lookup's error, behind the profile line and key that named the reference."""
         line = self.error(keypath, "", "").args[0].split(": ", 1)[0]
-        return ConfigError(f"{line}: {_dotted(keypath)}: {exc}")
+        return plugins.PluginError(f"{line}: {_dotted(keypath)}: {exc}")
 
     def convert(self, value: Any, tp: Any, keypath: tuple, meta: dict | None = None,
                 unit: str | None = None) -> Any:
@@ -417,7 +429,7 @@ class _Converter:
         try:
             return tp(**kwargs)
         except Exception as exc:
-            user = plugins.user_code_error(tp, exc)
+            user = plugins.user_code_error(tp, exc, *self.plugins_of.get(tp, ()))
             if user is not None:        # a user's Params refused its settings: its traceback, behind the line
                 raise self.plugin_error(keypath, user) from None
             if not isinstance(exc, (TypeError, ValueError)):
@@ -430,9 +442,11 @@ class _Converter:
         if not isinstance(name, str):
             raise self.error(keypath + (key,), f"the name of a {kind}", name)
         try:
-            return plugins.params_type(kind, name, self.filename)
+            params = plugins.params_type(kind, name, self.filename)
         except ConfigError as exc:
             raise self.plugin_error(keypath + (key,), exc) from None
+        self.plugins_of[params] = (kind, name)
+        return params
 
     def convert_links(self, value: Any, keypath: tuple) -> dict[str, Any]:
         if value is None:

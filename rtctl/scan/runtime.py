@@ -35,15 +35,18 @@ def build_transport(profile: Profile, url: str | None = None, **sim_options) -> 
     """The transport ``url`` (or ``io.backend``) names; ``sim_options`` go to the sim backend."""
     backend = url or profile.io.backend
     scheme = transport_scheme(backend)
+    key = ("io", "backend") if url is None else ()
     if scheme == "sim":
-        return plugins.build("transport", scheme, profile.path, backend, profile, **sim_options)
-    return plugins.build("transport", scheme, profile.path, backend, profile)
+        return plugins.build("transport", scheme, profile.path, backend, profile, key=key, **sim_options)
+    return plugins.build("transport", scheme, profile.path, backend, profile, key=key)
 
 
 def build_program(profile: Profile, controller: str | None = None) -> Program:
     """Design and build the named controller (the profile's default when None)."""
     config = profile.controller_config(controller)
-    return plugins.build("program", config.kind, profile.path, config.params, profile)
+    name = controller or profile.controller
+    return plugins.build("program", config.kind, profile.path, config.params, profile,
+                         key=("controllers", name, "kind"))
 
 
 def new_image(profile: Profile) -> ProcessImage:

@@ -86,7 +86,8 @@ class SimTransport(Transport):
                  link: LinkImpairment | None = None) -> None:
         io = profile.io
         super().__init__([c.name for c in io.inputs], [c.name for c in io.outputs])
-        self.model = plugins.build("plant", profile.plant.model, profile.path, profile.plant.params)
+        self.model = plugins.build("plant", profile.plant.model, profile.path, profile.plant.params,
+                                   key=("plant", "model"))
         self.max_step = profile.plant.max_step
         start = dict(profile.plant.initial or {})
         start.update(initial or {})
