@@ -124,6 +124,20 @@ class Engine:
         self.start()
         return self.client.run(os.getpid)
 
+    def ship(self, files: dict[str, dict[str, bytes]]) -> None:
+        """Make a user's own modules (``{folder: {relative path: bytes}}``) importable on every worker.
+
+        A no-op inline and for no files.  See :mod:`rtctl.campaign.shipping`.
+        """
+        if not files or self.inline:
+            return
+        self.start()
+        if self.inline:         # a lazy engine without Dask turned inline: the files are here already
+            return
+        from rtctl.campaign.shipping import UserModules
+
+        self.client.register_plugin(UserModules(files))
+
     # -- work ----------------------------------------------------------------------------------
     def completed(self, function: Callable[[Any], Any], items: Sequence[Any],
                   keys: Sequence[str] | None = None) -> Iterator[tuple[int, bool, Any]]:

@@ -19,6 +19,7 @@ from rtctl.campaign.results import ResultsWriter, finished_ids, schema
 from rtctl.campaign.runner import run_trial
 from rtctl.campaign.spec import Campaign
 from rtctl.campaign.trials import Trial, parameter_columns
+from rtctl.plugin_files import user_files
 
 
 @dataclass
@@ -53,6 +54,8 @@ def run_campaign(campaign: Campaign, trials: list[Trial], output: str, engine: E
     todo = [t for t in trials if t.id not in done]
     outcome = Outcome(total=len(trials), skipped=len(trials) - len(todo))
     writer = ResultsWriter(output, row_schema(campaign))
+    if todo:
+        engine.ship(user_files(campaign.profile))   # the profile's own modules, for workers on other machines
     try:
         for i, ok, value in engine.completed(run_trial, todo, keys=[f"trial-{t.id}" for t in todo]):
             row = value if ok else failed_row(todo[i], reason(value))

@@ -38,6 +38,10 @@ io:
     - {{name: pump_voltage, unit: V, limits: [0 V, 10 V], safe: 0 V, scaling: {{raw: [0, 10000], eng: [0 V, 10 V]}}}}
   links:
     {transport}: {{port: 7070, timeout: 200 ms}}
+    # the same tank behind a Modbus TCP level transmitter and pump drive (rtctl hil test --link modbus-tcp)
+    modbus-tcp:
+      inputs: [{{signal: level, address: 0, type: uint16}}]
+      outputs: [{{signal: pump_voltage, address: 10, type: uint16}}]
 controller: pi
 controllers:
   pi:
