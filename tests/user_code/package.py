@@ -76,7 +76,7 @@ def write_package(folder: Path) -> Path:
         (package / name).write_text((HERE / name).read_text())
     (folder / "pyproject.toml").write_text(f"""\
 [build-system]
-requires = ["setuptools>=68"]
+requires = ["setuptools>=61", "wheel"]
 build-backend = "setuptools.build_meta"
 
 [project]
