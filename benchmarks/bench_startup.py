@@ -32,6 +32,7 @@ from pathlib import Path
 COMMANDS = {
     "validate quanser-rip": ["validate", "quanser-rip"],
     "validate cp1h-cart": ["validate", "cp1h-cart"],
+    "run quanser-rip --fast 0.01 s": ["run", "--profile", "quanser-rip", "--fast", "--duration", "0.01"],
     "run quanser-rip --fast 0.1 s": ["run", "--profile", "quanser-rip", "--fast", "--duration", "0.1", "--no-hmi"],
     "run cp1h-cart --fast 0.1 s": ["run", "--profile", "cp1h-cart", "--fast", "--duration", "0.1", "--no-hmi"],
 }

@@ -180,31 +180,31 @@ def find(kind: str, reference: str, origin: str | os.PathLike | None = None) -> 
         raise KeyError(kind)
     word = WORDS[kind]
     if not isinstance(reference, str) or not reference.strip():
-        raise PluginError(f"expected the name of a {word} or a module:attribute reference, found {reference!r}")
+        raise PluginError(f"expected the name of a {word} or a module:attribute reference, found {_quoted(reference)}")
     if not is_reference(reference):
         points = _entry_points(kind)
         if reference not in points:
             known = ", ".join(sorted(points)) or "none installed"
-            raise PluginError(f"unknown {word} {reference!r}; known: {known} "
+            raise PluginError(f"unknown {word} {_quoted(reference)}; known: {known} "
                               f"(or a module:attribute or ./file.py:attribute reference)")
         claims = points[reference]
         if len(claims) > 1:
-            raise PluginError(f"{word} {reference!r} is claimed by more than one distribution "
+            raise PluginError(f"{word} {_quoted(reference)} is claimed by more than one distribution "
                               f"({'; '.join(f'{p.origin}: {p.value}' for p in claims)}); uninstall one or "
                               f"name the target as module:attribute")
         return claims[0]
     where, _, attribute = reference.rpartition(":")
     if not where or not attribute or not all(part.isidentifier() for part in attribute.split(".")):
-        raise PluginError(f"{word} reference {reference!r}: expected module:attribute or ./file.py:attribute")
+        raise PluginError(f"{word} reference {_quoted(reference)}: expected module:attribute or ./file.py:attribute")
     if where.endswith(".py") or "/" in where or os.sep in where:
         path = Path(where)
         if not path.is_absolute():
             path = import_root(origin) / path
-        return Plugin(kind, reference, f"{path}:{attribute}", f"file {path}")
+        return Plugin(kind, reference, f"{path}:{attribute}", f"file {_shown(path)}")
     if not all(part.isidentifier() for part in where.split(".")):
-        raise PluginError(f"{word} reference {reference!r}: {where!r} is not a module name "
+        raise PluginError(f"{word} reference {_quoted(reference)}: {_quoted(where)} is not a module name "
                           "(a file is written ./file.py:attribute)")
-    return Plugin(kind, reference, reference, f"module {where} (import root {import_root(origin)})")
+    return Plugin(kind, reference, reference, f"module {_shown(where, 120)} (import root {import_root(origin)})")
 
 
 def resolve(kind: str, reference: str, origin: str | os.PathLike | None = None) -> Any:
@@ -227,14 +227,14 @@ def params_type(kind: str, reference: str, origin: str | os.PathLike | None = No
         params = getattr(sys.modules.get(getattr(target, "__module__", ""), None), "Params", None)
     if params is None:
         if kind == "transport":
-            raise PluginError(f"transport {reference!r} takes no link settings (it defines no Params)")
-        raise PluginError(f"{WORDS[kind]} {reference!r}: {_described(target)} defines no Params dataclass")
+            raise PluginError(f"transport {_quoted(reference)} takes no link settings (it defines no Params)")
+        raise PluginError(f"{WORDS[kind]} {_quoted(reference)}: {_described(target)} defines no Params dataclass")
     if not (isinstance(params, type) and dataclasses.is_dataclass(params)):
-        raise PluginError(f"{WORDS[kind]} {reference!r}: its Params is {_described(params)}, expected a dataclass "
+        raise PluginError(f"{WORDS[kind]} {_quoted(reference)}: its Params is {_described(params)}, expected a dataclass "
                           "(@dataclass(frozen=True, kw_only=True) with fields from rtctl.api)")
     problem = _params_problem(params)
     if problem:
-        raise PluginError(f"{WORDS[kind]} {reference!r}: {params.__module__}.{params.__qualname__} {problem}")
+        raise PluginError(f"{WORDS[kind]} {_quoted(reference)}: {params.__module__}.{params.__qualname__} {problem}")
     return params
 
 
@@ -265,7 +265,7 @@ def build(kind: str, reference: str, origin: str | os.PathLike | None, *args: An
     if kind in _BUILT_TYPES:
         expected = _contract(kind)
         if not isinstance(built, expected):
-            raise _located(PluginError(f"{WORDS[kind]} {reference!r}: {_described(target)} returned "
+            raise _located(PluginError(f"{WORDS[kind]} {_quoted(reference)}: {_described(target)} returned "
                                        f"{_described(built)}, expected a {expected.__name__}"), origin, key)
     return built
 
@@ -339,7 +339,7 @@ def _load(plugin: Plugin) -> Any:
             module = importlib.import_module(where)
         except ModuleNotFoundError as exc:
             if exc.name and (where == exc.name or where.startswith(exc.name + ".")):
-                raise PluginError(f"{word} {plugin.name!r}: no module named {exc.name!r} "
+                raise PluginError(f"{word} {_quoted(plugin.name)}: no module named {_quoted(exc.name)} "
                                   f"({plugin.origin})") from None
             raise _failure(plugin, exc) from None
         except Exception as exc:  # the user's module raised while importing: show its own traceback
@@ -348,29 +348,37 @@ def _load(plugin: Plugin) -> Any:
     for part in attribute.split("."):
         if not hasattr(target, part):
             names = [n for n in dir(target) if not n.startswith("_")]
-            raise PluginError(f"{word} {plugin.name!r}: module {module.__name__!r} has no attribute {part!r}"
+            raise PluginError(f"{word} {_quoted(plugin.name)}: module {module.__name__!r} has no attribute {_quoted(part)}"
                               + (f" (it has {', '.join(names[:12])})" if names else ""))
         target = getattr(target, part)
     _check_type(plugin, target)
     return target
 
 
+def _is_file(path: Path) -> bool:
+    """``path.is_file()``, False for a path the system cannot even look up (too long, a NUL byte)."""
+    try:
+        return path.is_file()
+    except (OSError, ValueError):
+        return False
+
+
 def _import_file(plugin: Plugin, path: Path) -> Any:
     word = WORDS[plugin.kind]
-    if not path.is_file():
+    if not _is_file(path):
         path = _shipped_copy(path)
-    if not path.is_file():
-        raise PluginError(f"{word} {plugin.name!r}: no such file {path}")
+    if not _is_file(path):
+        raise PluginError(f"{word} {_quoted(plugin.name)}: no such file {_shown(path)}")
     name = path.stem
     if not name.isidentifier():
-        raise PluginError(f"{word} {plugin.name!r}: {path.name} cannot be imported (its stem {name!r} "
+        raise PluginError(f"{word} {_quoted(plugin.name)}: {path.name} cannot be imported (its stem {name!r} "
                           "is not a Python identifier)")
     loaded = sys.modules.get(name)
     if loaded is not None:
         known = getattr(loaded, "__file__", None)
         if known and (_same_file(Path(known), path) or _same_bytes(Path(known), path)):
             return loaded
-        raise PluginError(f"{word} {plugin.name!r}: a different module named {name!r} is already imported "
+        raise PluginError(f"{word} {_quoted(plugin.name)}: a different module named {name!r} is already imported "
                           f"(from {known or 'built in'}); rename {path.name}")
     folder = str(path.parent.resolve())
     if folder not in sys.path:
@@ -416,7 +424,7 @@ def _failure(plugin: Plugin, exc: BaseException, what: str = "while importing") 
     text = "".join(lines).rstrip()
     first = "".join(traceback.format_exception_only(type(exc), exc)).strip().splitlines()[-1]
     word = WORDS.get(plugin.kind, "Params")
-    return PluginError(f"{word} {plugin.name!r} raised {type(exc).__name__} {what} ({plugin.origin}): "
+    return PluginError(f"{word} {_quoted(plugin.name)} raised {type(exc).__name__} {what} ({plugin.origin}): "
                        f"{first.partition(': ')[2] or first}\nTraceback (most recent call last):\n{text}")
 
 
@@ -437,17 +445,17 @@ def _check_type(plugin: Plugin, target: Any) -> None:
     base = _contract(kind)
     if kind == "plant":
         if not (isinstance(target, type) and issubclass(target, base)):
-            raise PluginError(f"{word} {plugin.name!r}: expected a PlantModel subclass, found {_described(target)}")
+            raise PluginError(f"{word} {_quoted(plugin.name)}: expected a PlantModel subclass, found {_described(target)}")
         if inspect.isabstract(target):
             missing = ", ".join(sorted(target.__abstractmethods__))
-            raise PluginError(f"{word} {plugin.name!r}: {_described(target)} does not define {missing}")
+            raise PluginError(f"{word} {_quoted(plugin.name)}: {_described(target)} does not define {missing}")
         return
     if isinstance(target, type):
         if not issubclass(target, base):
-            raise PluginError(f"{word} {plugin.name!r}: expected a {base.__name__} subclass or a factory "
+            raise PluginError(f"{word} {_quoted(plugin.name)}: expected a {base.__name__} subclass or a factory "
                               f"function, found {_described(target)}")
     elif not callable(target):
-        raise PluginError(f"{word} {plugin.name!r}: expected a {base.__name__} subclass or a factory function, "
+        raise PluginError(f"{word} {_quoted(plugin.name)}: expected a {base.__name__} subclass or a factory function, "
                           f"found {_described(target)}")
 
 
@@ -498,6 +506,19 @@ def _unconvertible(tp: Any, depth: int = 0) -> Any:
 
 def _type_name(tp: Any) -> str:
     return tp.__qualname__ if isinstance(tp, type) and not typing.get_args(tp) else repr(tp).replace("typing.", "")
+
+
+def _quoted(text: Any, limit: int = 120) -> str:
+    """``repr(text)`` cut to ``limit`` characters: a reference in a message stays one short line."""
+    shown = repr(text)
+    return shown if len(shown) <= limit else shown[:limit - 4] + "...'"
+
+
+def _shown(path: Any, limit: int = 240) -> str:
+    """A path for a message: as it is when printable, else its repr; cut to ``limit`` characters."""
+    text = str(path)
+    text = text if text.isprintable() else repr(text)
+    return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
 def _described(value: Any) -> str:

@@ -209,6 +209,40 @@ def run_arguments(rng: random.Random, tmp: Path) -> list[str]:
 
 # -- the oracle -------------------------------------------------------------------------------
 
+# -- plugin references ----------------------------------------------------------------------------
+
+#: modules that exist and import without side effects (``module:attr`` references to them resolve or refuse)
+SAFE_MODULES = ("math", "json", "rtctl.api", "rtctl.plugins", "rtctl.control.pd", "tank_plant", "pi_level")
+#: where a file reference may point, relative to the profile's folder (the user's tank folder)
+FILE_PARTS = ("./", "../", "/", "./sub/", "//", "~/", "./../../", "", "\\", "./tank_plant", "./pi_level",
+              "./line_link", "./notes")
+REFERENCE_ATTRIBUTES = ("Tank", "Params", "make", "PiLevel", "OVERFLOW", "sqrt", "pi", "Program", "loads",
+                        "__init__", "Tank.Params", "x.y.z", "", "1x", "Ünïcode", "a b")
+
+
+def reference(rng: random.Random) -> str:
+    """A plugin reference, well formed or not: a name, module:attr, ./file.py:attr, garbage, unicode, huge."""
+    kind = rng.randrange(7)
+    attr = rng.choice(REFERENCE_ATTRIBUTES)
+    if kind == 0:       # an entry-point name, known or not
+        return rng.choice(["sim", "rotary-pendulum", "lqr", "modbus-tcp", "tank", "pi-level", "Sim", "lqr ",
+                           "no-such-plugin", "-", "ä"])
+    if kind == 1:       # module:attr on a module that exists, or one that does not (never imported for real)
+        module = rng.choice(SAFE_MODULES + ("zz_fuzz_missing", "zz_fuzz_missing.sub", "rtctl.zz_missing",
+                                            "math.zz", ".rel", "a..b", "1abc"))
+        return f"{module}:{attr}"
+    if kind == 2:       # a file beside the profile or elsewhere
+        return f"{rng.choice(FILE_PARTS)}{rng.choice(['', 'x', 'tank_plant', '..'])}.py:{attr}"
+    if kind == 3:       # separators in odd places
+        return rng.choice([":", "::", ":x", "x:", "a:b:c", "./:x", ".py:x", "./.py:Tank", "./tank_plant.py::Tank",
+                           "./tank_plant.py:Tank:", " ./tank_plant.py:Tank", "./tank_plant.py :Tank"])
+    if kind == 4:       # unicode and control characters
+        return "".join(rng.choice("aé€😀\n\t\x00\u202e:./\\ ") for _ in range(rng.randrange(1, 30)))
+    if kind == 5:       # huge
+        return rng.choice(["a", ":", "./", "x" * 300 + "/"]) * rng.choice([1000, 20000]) + rng.choice(["", ":x"])
+    return "".join(chr(rng.randrange(1, 0x3000)) for _ in range(rng.randrange(1, 60)))
+
+
 class Outcome:
     """What one in-process CLI call did: exit code, output, and a traceback if it raised."""
 

@@ -225,3 +225,57 @@ def test_the_fuzz_script_counts(tmp_path):
     profiles, runs = module.fuzz_profiles(random.Random(3), 5, tmp)
     assert profiles.tried == 5 and profiles.crashes == 0 and profiles.unsafe == 0
     assert "tracebacks 0" in profiles.line()
+
+
+# -- plugin references --------------------------------------------------------------------------
+
+#: a reference string: the generator of tests.fuzzing (names, module:attr, ./file.py:attr, separators,
+#: unicode and control characters, huge), or any text at all
+REFERENCES = st.one_of(st.builds(fuzzing.reference, st.randoms(use_true_random=False)), st.text(max_size=300),
+                       st.text(alphabet="./\\:_aZé~ \x00\n", max_size=40))
+#: where each kind's reference sits in the tank profile
+REFERENCE_KEYS = {"plant": ("plant", "model"), "program": ("controllers", "pi", "kind"),
+                  "transport": ("io", "backend")}
+
+
+@pytest.fixture(scope="module")
+def tank_folder(tmp_path_factory):
+    from tests.user_code.package import write_folder
+
+    return write_folder(tmp_path_factory.mktemp("fuzz-tank") / "tank").parent
+
+
+@settings(FAST, max_examples=300)
+@given(reference=REFERENCES, kind=st.sampled_from(sorted(REFERENCE_KEYS)))
+def test_any_reference_resolves_or_is_one_plugin_error_line(tank_folder, reference, kind):
+    from rtctl import plugins
+    from rtctl.errors import ConfigError
+
+    origin = tank_folder / "tank.yaml"
+    for lookup in (plugins.find, plugins.resolve, plugins.params_type):
+        try:
+            lookup(kind, reference, origin)
+        except ConfigError as exc:
+            text = str(exc)
+            assert text and "\n" not in text and len(text) < 2000, f"{lookup.__name__}({kind}, {reference!r}): {text!r}"
+
+
+@settings(FAST, max_examples=60)
+@given(reference=REFERENCES, kind=st.sampled_from(sorted(REFERENCE_KEYS)))
+def test_a_profile_naming_any_reference_validates_or_is_one_line_and_exit_2(tank_folder, reference, kind):
+    import yaml
+
+    from tests.user_code.package import FILES, profile_text
+
+    data = yaml.safe_load(profile_text(FILES))
+    *parents, key = REFERENCE_KEYS[kind]
+    node = data
+    for part in parents:
+        node = node[part]
+    node[key] = reference
+    path = tank_folder / f"fuzz-{kind}.yaml"
+    path.write_text(yaml.safe_dump(data, allow_unicode=True))
+    outcome = fuzzing.call(["validate", str(path)])
+    _clean(outcome, f"validate with {'.'.join(REFERENCE_KEYS[kind])} = {reference!r}")
+    assert outcome.code in (0, 2), outcome.err
+    assert outcome.code == 0 or len(outcome.err.splitlines()) == 1, outcome.err
