@@ -28,6 +28,7 @@ from rtctl.machine import ExperimentResult, Machine, Scenario, SimOptions, TuneO
 from rtctl.plant.model import PlantModel, integrate, rk4_step
 from rtctl.profile.fields import number, option, quantity
 from rtctl.transports.base import Status, Transport
+from rtctl.transports.link import link_params, parse_url
 from rtctl.units import UNITS, parse_quantity
 
 #: version of this surface (semantic versioning): major.minor
@@ -39,8 +40,8 @@ _LAZY = {"blocks": "rtctl.blocks", "testing": "rtctl.testing", "plugins": "rtctl
 __all__ = [
     "API_VERSION", "ConfigError", "DesignError", "ExperimentResult", "FieldError", "Machine", "PlantModel",
     "ProcessImage", "Program", "RtctlError", "Scenario", "SimOptions", "Status", "Transport", "TransportError",
-    "TuneOptions", "TuningOutcome", "UNITS", "build_plant", "integrate", "number", "option", "parse_quantity",
-    "quantity", "rk4_step", *_LAZY,
+    "TuneOptions", "TuningOutcome", "UNITS", "build_plant", "integrate", "link_params", "number", "option",
+    "parse_quantity", "parse_url", "quantity", "rk4_step", *_LAZY,
 ]
 
 

@@ -47,14 +47,17 @@ import hashlib
 import importlib
 import importlib.metadata
 import importlib.util
+import inspect
 import os
 import sys
 import traceback
+import types
+import typing
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from rtctl.errors import ConfigError
+from rtctl.errors import ConfigError, RtctlError
 
 #: kind -> entry-point group
 GROUPS: dict[str, str] = {
@@ -69,6 +72,8 @@ WORDS: dict[str, str] = {"plant": "plant model", "program": "controller kind", "
 #: the distribution whose entry points are rtctl's built-ins
 BUILT_IN = "rtctl"
 _RTCTL_ROOT = str(Path(__file__).resolve().parent)
+#: the standard library's files (dataclasses' generated __init__, importlib): left out of a user's traceback
+_LIBRARY_FILES = (str(Path(dataclasses.__file__).parent) + os.sep,)
 
 
 class PluginError(ConfigError):
@@ -101,12 +106,34 @@ class Plugin:
         return _load(self)
 
     def summary(self) -> str:
-        """The target's one-line summary (its ``summary`` attribute or the first line of its docstring)."""
+        """The target's one-line summary.
+
+        Its ``summary`` attribute; for a factory whose return annotation is a
+        class, that class's ``summary``; else the first line of the docstring
+        (the factory's, then its class's).
+        """
         target = self.load()
-        text = getattr(target, "summary", None)
-        if not isinstance(text, str) or not text:
-            text = (getattr(target, "__doc__", None) or "").strip()
-        return text.splitlines()[0] if text else ""
+        candidates = [target]
+        if not isinstance(target, type) and callable(target):
+            try:
+                returned = typing.get_type_hints(target).get("return")
+            except Exception:  # an annotation that does not resolve: the docstring is enough
+                returned = None
+            if isinstance(returned, type):
+                candidates.insert(0, returned)
+        for candidate in candidates:
+            text = getattr(candidate, "summary", None)
+            if isinstance(text, str) and text.strip():
+                return text.strip().splitlines()[0]
+        for candidate in reversed(candidates):
+            text = (getattr(candidate, "__doc__", None) or "").strip()
+            if text:
+                return text.splitlines()[0].replace("``", "")
+        return ""
+
+    @property
+    def is_built_in(self) -> bool:
+        return self.origin == "built-in"
 
 
 # -- entry points ----------------------------------------------------------------------------
@@ -122,13 +149,18 @@ def _entry_points(kind: str) -> dict[str, tuple[Plugin, ...]]:
         plugin = Plugin(kind, point.name, point.value, origin)
         if plugin not in found.setdefault(point.name, []):
             found[point.name].append(plugin)
-    return {name: tuple(plugins) for name, plugins in found.items()}
+    return {name: tuple(sorted(plugins, key=lambda p: p.origin != "built-in")) for name, plugins in found.items()}
 
 
 def available(kind: str) -> list[Plugin]:
     """Every installed plugin of ``kind`` (built-in first, then by name); clashing names appear once each."""
     plugins = [p for group in _entry_points(kind).values() for p in group]
     return sorted(plugins, key=lambda p: (p.origin != "built-in", p.name, p.origin))
+
+
+def claims(kind: str, name: str) -> tuple[Plugin, ...]:
+    """Every installed plugin named ``name`` (more than one: a clash, shown by ``rtctl plugins``)."""
+    return _entry_points(kind).get(name, ())
 
 
 def is_reference(text: str) -> bool:
@@ -148,39 +180,43 @@ def find(kind: str, reference: str, origin: str | os.PathLike | None = None) -> 
         raise KeyError(kind)
     word = WORDS[kind]
     if not isinstance(reference, str) or not reference.strip():
-        raise PluginError(f"expected the name of a {word} or a module:attribute reference, found {reference!r}")
+        raise PluginError(f"expected the name of a {word} or a module:attribute reference, found {_quoted(reference)}")
     if not is_reference(reference):
         points = _entry_points(kind)
         if reference not in points:
             known = ", ".join(sorted(points)) or "none installed"
-            raise PluginError(f"unknown {word} {reference!r}; known: {known} "
+            raise PluginError(f"unknown {word} {_quoted(reference)}; known: {known} "
                               f"(or a module:attribute or ./file.py:attribute reference)")
         claims = points[reference]
         if len(claims) > 1:
-            raise PluginError(f"{word} {reference!r} is claimed by more than one distribution "
+            raise PluginError(f"{word} {_quoted(reference)} is claimed by more than one distribution "
                               f"({'; '.join(f'{p.origin}: {p.value}' for p in claims)}); uninstall one or "
                               f"name the target as module:attribute")
         return claims[0]
     where, _, attribute = reference.rpartition(":")
     if not where or not attribute or not all(part.isidentifier() for part in attribute.split(".")):
-        raise PluginError(f"{word} reference {reference!r}: expected module:attribute or ./file.py:attribute")
+        raise PluginError(f"{word} reference {_quoted(reference)}: expected module:attribute or ./file.py:attribute")
     if where.endswith(".py") or "/" in where or os.sep in where:
         path = Path(where)
         if not path.is_absolute():
-            path = _base(origin) / path
-        return Plugin(kind, reference, f"{path}:{attribute}", f"file {path}")
+            path = import_root(origin) / path
+        return Plugin(kind, reference, f"{path}:{attribute}", f"file {_shown(path)}")
     if not all(part.isidentifier() for part in where.split(".")):
-        raise PluginError(f"{word} reference {reference!r}: {where!r} is not a module name "
+        raise PluginError(f"{word} reference {_quoted(reference)}: {_quoted(where)} is not a module name "
                           "(a file is written ./file.py:attribute)")
-    return Plugin(kind, reference, reference, f"module {where} (import root {_base(origin)})")
+    return Plugin(kind, reference, reference, f"module {_shown(where, 120)} (import root {import_root(origin)})")
 
 
 def resolve(kind: str, reference: str, origin: str | os.PathLike | None = None) -> Any:
     """Import and return the target ``reference`` names, checked for ``kind``."""
+    return _resolved(kind, reference, origin)[1]
+
+
+def _resolved(kind: str, reference: str, origin: str | os.PathLike | None) -> tuple[Plugin, Any]:
     plugin = find(kind, reference, origin)
     if not plugin.origin.startswith("file "):
-        _add_import_root(_base(origin))
-    return plugin.load()
+        _add_import_root(import_root(origin))
+    return plugin, plugin.load()
 
 
 def params_type(kind: str, reference: str, origin: str | os.PathLike | None = None) -> type:
@@ -191,17 +227,96 @@ def params_type(kind: str, reference: str, origin: str | os.PathLike | None = No
         params = getattr(sys.modules.get(getattr(target, "__module__", ""), None), "Params", None)
     if params is None:
         if kind == "transport":
-            raise PluginError(f"transport {reference!r} takes no link settings (it defines no Params)")
-        raise PluginError(f"{WORDS[kind]} {reference!r}: {_described(target)} defines no Params dataclass")
+            raise PluginError(f"transport {_quoted(reference)} takes no link settings (it defines no Params)")
+        raise PluginError(f"{WORDS[kind]} {_quoted(reference)}: {_described(target)} defines no Params dataclass")
     if not (isinstance(params, type) and dataclasses.is_dataclass(params)):
-        raise PluginError(f"{WORDS[kind]} {reference!r}: its Params is {_described(params)}, expected a dataclass "
+        raise PluginError(f"{WORDS[kind]} {_quoted(reference)}: its Params is {_described(params)}, expected a dataclass "
                           "(@dataclass(frozen=True, kw_only=True) with fields from rtctl.api)")
+    problem = _params_problem(params)
+    if problem:
+        raise PluginError(f"{WORDS[kind]} {_quoted(reference)}: {params.__module__}.{params.__qualname__} {problem}")
     return params
+
+
+def build(kind: str, reference: str, origin: str | os.PathLike | None, *args: Any, key: tuple = (),
+          **kwargs: Any) -> Any:
+    """Resolve ``reference`` and call its target with ``args`` (a factory, a class): the built object.
+
+    ``key`` is the profile key that names ``reference`` (``("plant", "model")``):
+    an error then starts with the profile's file, line and key.  rtctl's own
+    errors (:class:`~rtctl.errors.RtctlError`, e.g. a design a factory refuses)
+    pass unchanged.  Anything else a user's plugin raises is one
+    :class:`PluginError` line naming the reference, with the plugin's own
+    traceback below it; a built-in's exception (a bug in rtctl) propagates.
+    """
+    try:
+        plugin, target = _resolved(kind, reference, origin)
+    except PluginError as exc:
+        raise _located(exc, origin, key) from None
+    try:
+        built = target(*args, **kwargs)
+    except RtctlError:
+        raise
+    except Exception as exc:
+        if plugin.is_built_in:
+            raise
+        what = "building it" if isinstance(target, type) else "in its factory"
+        raise _located(_failure(plugin, exc, what), origin, key) from None
+    if kind in _BUILT_TYPES:
+        expected = _contract(kind)
+        if not isinstance(built, expected):
+            raise _located(PluginError(f"{WORDS[kind]} {_quoted(reference)}: {_described(target)} returned "
+                                       f"{_described(built)}, expected a {expected.__name__}"), origin, key)
+    return built
+
+
+def _located(exc: PluginError, origin: str | os.PathLike | None, key: tuple) -> PluginError:
+    """``exc`` behind the profile's ``file:line: key:`` (as the loader writes it)."""
+    if not key or origin is None:
+        return exc
+    from rtctl.profile.loader import locate
+
+    return PluginError(f"{locate(str(origin), key)}: {exc}")
+
+
+def user_code_error(params: type, exc: BaseException, kind: str | None = None,
+                    reference: str | None = None) -> PluginError | None:
+    """The error for ``exc`` raised by a user's ``Params`` (its ``__post_init__``); None for rtctl's own.
+
+    ``kind`` and ``reference`` name the plugin whose Params it is, when known.
+    """
+    module = sys.modules.get(params.__module__)
+    if isinstance(exc, RtctlError) or _is_rtctl_file(getattr(module, "__file__", None) or ""):
+        return None
+    name = f"{params.__module__}.{params.__qualname__}"
+    plugin = Plugin(kind or "params", reference or name, name, f"module {params.__module__}")
+    return _failure(plugin, exc, f"in {params.__qualname__}.__post_init__" if reference else "checking its settings")
+
+
+# -- user modules shipped from another machine (a Dask worker's copies) ----------------------
+
+#: folder on the machine that shipped the files -> the folder holding their copies here (a Dask worker)
+_SHIPPED: dict[str, str] = {}
+
+
+def add_shipped(folder: str, copy: str) -> None:
+    """Files from ``folder`` (on the machine that shipped them) are at ``copy`` here; ``copy`` joins sys.path."""
+    _SHIPPED[folder] = copy
+    if copy not in sys.path:
+        sys.path.insert(0, copy)
+
+
+def _shipped_copy(path: Path) -> Path:
+    for folder, copy in _SHIPPED.items():
+        if path.is_relative_to(folder):
+            return Path(copy) / path.relative_to(folder)
+    return path
 
 
 # -- loading --------------------------------------------------------------------------------
 
-def _base(origin: str | os.PathLike | None) -> Path:
+def import_root(origin: str | os.PathLike | None) -> Path:
+    """The folder references are relative to: the profile's (``origin`` its file), else the working directory."""
     if origin is None or str(origin) == "":
         return Path.cwd()
     path = Path(origin)
@@ -224,7 +339,7 @@ def _load(plugin: Plugin) -> Any:
             module = importlib.import_module(where)
         except ModuleNotFoundError as exc:
             if exc.name and (where == exc.name or where.startswith(exc.name + ".")):
-                raise PluginError(f"{word} {plugin.name!r}: no module named {exc.name!r} "
+                raise PluginError(f"{word} {_quoted(plugin.name)}: no module named {_quoted(exc.name)} "
                                   f"({plugin.origin})") from None
             raise _failure(plugin, exc) from None
         except Exception as exc:  # the user's module raised while importing: show its own traceback
@@ -233,27 +348,37 @@ def _load(plugin: Plugin) -> Any:
     for part in attribute.split("."):
         if not hasattr(target, part):
             names = [n for n in dir(target) if not n.startswith("_")]
-            raise PluginError(f"{word} {plugin.name!r}: module {module.__name__!r} has no attribute {part!r}"
+            raise PluginError(f"{word} {_quoted(plugin.name)}: module {module.__name__!r} has no attribute {_quoted(part)}"
                               + (f" (it has {', '.join(names[:12])})" if names else ""))
         target = getattr(target, part)
     _check_type(plugin, target)
     return target
 
 
+def _is_file(path: Path) -> bool:
+    """``path.is_file()``, False for a path the system cannot even look up (too long, a NUL byte)."""
+    try:
+        return path.is_file()
+    except (OSError, ValueError):
+        return False
+
+
 def _import_file(plugin: Plugin, path: Path) -> Any:
     word = WORDS[plugin.kind]
-    if not path.is_file():
-        raise PluginError(f"{word} {plugin.name!r}: no such file {path}")
+    if not _is_file(path):
+        path = _shipped_copy(path)
+    if not _is_file(path):
+        raise PluginError(f"{word} {_quoted(plugin.name)}: no such file {_shown(path)}")
     name = path.stem
     if not name.isidentifier():
-        raise PluginError(f"{word} {plugin.name!r}: {path.name} cannot be imported (its stem {name!r} "
+        raise PluginError(f"{word} {_quoted(plugin.name)}: {path.name} cannot be imported (its stem {name!r} "
                           "is not a Python identifier)")
     loaded = sys.modules.get(name)
     if loaded is not None:
         known = getattr(loaded, "__file__", None)
         if known and (_same_file(Path(known), path) or _same_bytes(Path(known), path)):
             return loaded
-        raise PluginError(f"{word} {plugin.name!r}: a different module named {name!r} is already imported "
+        raise PluginError(f"{word} {_quoted(plugin.name)}: a different module named {name!r} is already imported "
                           f"(from {known or 'built in'}); rename {path.name}")
     folder = str(path.parent.resolve())
     if folder not in sys.path:
@@ -286,15 +411,31 @@ def _same_bytes(a: Path, b: Path) -> bool:
         return False
 
 
-def _failure(plugin: Plugin, exc: BaseException) -> PluginError:
-    """One line naming the reference, then the user's own traceback (rtctl's and importlib's frames left out)."""
+def _is_rtctl_file(filename: str) -> bool:
+    return filename.startswith(_RTCTL_ROOT + os.sep)
+
+
+def _failure(plugin: Plugin, exc: BaseException, what: str = "while importing") -> PluginError:
+    """One line naming the reference, then the user's own traceback (rtctl's, importlib's, Dask's frames left out)."""
     frames = [f for f in traceback.extract_tb(exc.__traceback__)
-              if not f.filename.startswith(_RTCTL_ROOT) and "importlib" not in f.filename
-              and not f.filename.startswith("<frozen")]
+              if not _is_rtctl_file(f.filename) and not f.filename.startswith(_LIBRARY_FILES)
+              and not f.filename.startswith("<") and "/importlib/" not in f.filename]
     lines = traceback.format_list(frames) + traceback.format_exception_only(type(exc), exc)
     text = "".join(lines).rstrip()
-    return PluginError(f"{WORDS[plugin.kind]} {plugin.name!r} raised while importing "
-                       f"({plugin.origin}):\nTraceback (most recent call last):\n{text}")
+    first = "".join(traceback.format_exception_only(type(exc), exc)).strip().splitlines()[-1]
+    word = WORDS.get(plugin.kind, "Params")
+    return PluginError(f"{word} {_quoted(plugin.name)} raised {type(exc).__name__} {what} ({plugin.origin}): "
+                       f"{first.partition(': ')[2] or first}\nTraceback (most recent call last):\n{text}")
+
+
+#: the kinds whose target builds an object, and the contract that object fulfils
+_BUILT_TYPES = {"plant": ("rtctl.plant.model", "PlantModel"), "program": ("rtctl.control.program", "Program"),
+                "transport": ("rtctl.transports.base", "Transport")}
+
+
+def _contract(kind: str) -> type:
+    module, name = _BUILT_TYPES[kind]
+    return getattr(importlib.import_module(module), name)
 
 
 def _check_type(plugin: Plugin, target: Any) -> None:
@@ -306,23 +447,83 @@ def _check_type(plugin: Plugin, target: Any) -> None:
             raise PluginError(f"{word} {plugin.name!r}: expected a Machine (rtctl.api.Machine) instance or "
                               f"subclass, found {_described(target)}")
         return
+    base = _contract(kind)
     if kind == "plant":
-        from rtctl.plant.model import PlantModel
-
-        if not (isinstance(target, type) and issubclass(target, PlantModel)):
-            raise PluginError(f"{word} {plugin.name!r}: expected a PlantModel subclass, found {_described(target)}")
+        if not (isinstance(target, type) and issubclass(target, base)):
+            raise PluginError(f"{word} {_quoted(plugin.name)}: expected a PlantModel subclass, found {_described(target)}")
+        if inspect.isabstract(target):
+            missing = ", ".join(sorted(target.__abstractmethods__))
+            raise PluginError(f"{word} {_quoted(plugin.name)}: {_described(target)} does not define {missing}")
         return
-    if kind == "program":
-        from rtctl.control.program import Program as base
-    else:
-        from rtctl.transports.base import Transport as base
     if isinstance(target, type):
         if not issubclass(target, base):
-            raise PluginError(f"{word} {plugin.name!r}: expected a {base.__name__} subclass or a factory "
+            raise PluginError(f"{word} {_quoted(plugin.name)}: expected a {base.__name__} subclass or a factory "
                               f"function, found {_described(target)}")
     elif not callable(target):
-        raise PluginError(f"{word} {plugin.name!r}: expected a {base.__name__} subclass or a factory function, "
+        raise PluginError(f"{word} {_quoted(plugin.name)}: expected a {base.__name__} subclass or a factory function, "
                           f"found {_described(target)}")
+
+
+#: the field types a profile value converts to (rtctl.profile.loader), besides Literal, unions with None,
+#: tuples, dict[str, X] and nested dataclasses
+_SCALARS = (bool, int, float, str)
+
+
+@functools.cache
+def _params_problem(params: type) -> str:
+    """Why the loader cannot fill ``params`` from a profile ("" when it can)."""
+    try:
+        hints = typing.get_type_hints(params)
+    except Exception as exc:  # an annotation naming something that is not imported
+        return f"has an annotation that does not resolve ({type(exc).__name__}: {exc})"
+    for field in dataclasses.fields(params):
+        if not field.init:
+            continue
+        bad = _unconvertible(hints.get(field.name, Any))
+        if bad is not None:
+            return (f"field {field.name!r} has type {_type_name(bad)}, which a profile value cannot give "
+                    "(expected bool, int, float, str, Literal[...], tuple[...], dict[str, ...], X | None "
+                    "or a dataclass of these)")
+    return ""
+
+
+def _unconvertible(tp: Any, depth: int = 0) -> Any:
+    """The part of type ``tp`` the profile loader cannot convert to, or None."""
+    if tp is Any or tp in _SCALARS or depth > 8:
+        return None
+    origin, args = typing.get_origin(tp), typing.get_args(tp)
+    if origin is typing.Literal:
+        return None
+    if origin in (typing.Union, types.UnionType):
+        options = [a for a in args if a is not type(None)]
+        return tp if len(options) != 1 else _unconvertible(options[0], depth + 1)
+    if origin is tuple:
+        inner = args[:1] if len(args) == 2 and args[1] is Ellipsis else args
+        return next((bad for a in inner if (bad := _unconvertible(a, depth + 1)) is not None), None) if inner else tp
+    if origin is dict:
+        if not args or args[0] is not str:
+            return tp
+        return _unconvertible(args[1], depth + 1)
+    if isinstance(tp, type) and dataclasses.is_dataclass(tp):
+        return None if not _params_problem(tp) else tp
+    return tp
+
+
+def _type_name(tp: Any) -> str:
+    return tp.__qualname__ if isinstance(tp, type) and not typing.get_args(tp) else repr(tp).replace("typing.", "")
+
+
+def _quoted(text: Any, limit: int = 120) -> str:
+    """``repr(text)`` cut to ``limit`` characters: a reference in a message stays one short line."""
+    shown = repr(text)
+    return shown if len(shown) <= limit else shown[:limit - 4] + "...'"
+
+
+def _shown(path: Any, limit: int = 240) -> str:
+    """A path for a message: as it is when printable, else its repr; cut to ``limit`` characters."""
+    text = str(path)
+    text = text if text.isprintable() else repr(text)
+    return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
 def _described(value: Any) -> str:

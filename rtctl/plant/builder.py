@@ -20,11 +20,13 @@ def build(profile: Any, params: Any = None) -> PlantModel:
     Raises
     ------
     ConfigError
-        When the profile has no ``plant:`` section (see :func:`require`).
+        When the profile has no ``plant:`` section (see :func:`require`); a
+        :class:`~rtctl.plugins.PluginError` naming the profile line when a
+        user's plant class raises (its own traceback below the line).
     """
     require(profile)
-    model = plugins.resolve("plant", profile.plant.model, profile.path)
-    return model(profile.plant.params if params is None else params)
+    return plugins.build("plant", profile.plant.model, profile.path,
+                         profile.plant.params if params is None else params, key=("plant", "model"))
 
 
 def require(profile: Any, what: str = "a simulated run") -> None:
