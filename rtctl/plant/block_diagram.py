@@ -25,12 +25,13 @@ a valve that opens with a lag, drained through an outlet::
 
 from __future__ import annotations
 
+import dataclasses
 from collections import deque
 from collections.abc import Sequence
 
 import numpy as np
 
-from rtctl.errors import ConfigError
+from rtctl.errors import ConfigError, FieldError
 from rtctl.plant.block_diagram_params import WITH_STATE, Params, evaluation_order
 from rtctl.plant.model import PlantModel
 
@@ -45,6 +46,11 @@ class BlockDiagram(PlantModel):
     Params = Params
 
     def __init__(self, params: Params) -> None:
+        self._compile(params, {})
+        self._now = 0.0
+
+    def _compile(self, params: Params, histories: dict[int, deque]) -> None:
+        """The plain-float tables the signal evaluation runs on; ``histories`` keeps dead times' records."""
         self.params = params
         blocks = params.blocks
         signals = list(params.inputs) + [b.name for b in blocks]
@@ -70,10 +76,46 @@ class BlockDiagram(PlantModel):
              blocks[i].params.get("low", 0.0), blocks[i].params.get("high", 0.0))
             for i in evaluation_order(params))
         # (signal, input signal, delay, initial, history of (t, value))
-        self._delays = tuple((index[b.name], index[b.input], b.params["delay"], b.params["initial"], deque())
+        self._delays = tuple((index[b.name], index[b.input], b.params["delay"], b.params["initial"],
+                              histories.get(index[b.name], deque()))
                              for b in blocks if b.type == "dead_time")
         self.sampled = bool(self._delays) or any(s[0] == _RATE for s in self._states)
-        self._now = 0.0
+
+    # -- parameters (model-change disturbances) ------------------------------------------
+    @property
+    def parameter_names(self) -> tuple[str, ...]:
+        """``BLOCK.PARAMETER`` of every block parameter, e.g. ``outflow.gain``."""
+        return tuple(f"{b.name}.{key}" for b in self.params.blocks for key in b.params)
+
+    def _block(self, name: str) -> tuple[int, str]:
+        block, _, key = name.partition(".")
+        for i, b in enumerate(self.params.blocks):
+            if b.name == block and key in b.params:
+                return i, key
+        raise KeyError(f"block-diagram plant has no parameter {name!r}; it has {', '.join(self.parameter_names)}")
+
+    def parameter(self, name: str) -> float:
+        """Current value of ``BLOCK.PARAMETER`` (SI)."""
+        i, key = self._block(name)
+        return self.params.blocks[i].params[key]
+
+    def check_parameter(self, name: str, value: float) -> float:
+        """``value`` for ``BLOCK.PARAMETER`` if the block takes it (ConfigError otherwise); raises KeyError for no such name."""
+        i, key = self._block(name)
+        return self._changed(i, key, value).blocks[i].params[key]
+
+    def _changed(self, i: int, key: str, value: float) -> Params:
+        block = self.params.blocks[i]
+        try:
+            changed = dataclasses.replace(block, params={**block.params, key: float(value)})
+        except FieldError as exc:
+            raise ConfigError(f"plant parameter {block.name}.{key}: expected {exc.expected}, found {value}") from None
+        return dataclasses.replace(self.params, blocks=self.params.blocks[:i] + (changed,) + self.params.blocks[i + 1:])
+
+    def set_parameter(self, name: str, value: float) -> None:
+        """Change ``BLOCK.PARAMETER`` to ``value`` (SI) during a run; states and dead-time records carry on."""
+        i, key = self._block(name)
+        self._compile(self._changed(i, key, value), {d[0]: d[4] for d in self._delays})
 
     # -- signals ------------------------------------------------------------------------
     def evaluate(self, t: float, x: Sequence[float], u: Sequence[float]) -> list[float]:

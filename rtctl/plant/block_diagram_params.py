@@ -63,8 +63,11 @@ class Block:
     params: dict[str, Any] | None = option(None, doc="the type's parameters (see the table)")
 
     def __post_init__(self) -> None:
-        given = dict(self.params or {})
         allowed = PARAMETERS[self.type]
+        # a non-finite default as read back from a built block (dataclasses.replace) stands for "not given"
+        given = {k: v for k, v in (self.params or {}).items()
+                 if not (isinstance(v, float) and not math.isfinite(v) and k in allowed
+                         and (v == allowed[k][1] or v != v and allowed[k][1] != allowed[k][1]))}
         values: dict[str, float] = {}
         for key in given:
             if key not in allowed:

@@ -97,11 +97,17 @@ class DisturbanceSet:
         try:
             base = self.model.parameter(d.target)
         except KeyError:
-            names = ", ".join(f.name for f in dataclasses.fields(self.model.Params))
+            names = ", ".join(getattr(self.model, "parameter_names", None)
+                              or [f.name for f in dataclasses.fields(self.model.Params)])
             raise ConfigError(f"{where}: expected a {self.model.model} parameter ({names}), "
                               f"found {d.target!r}") from None
+        # a plant whose parameters are not its Params fields (a block diagram's BLOCK.PARAMETER) checks its own
+        check = getattr(self.model, "check_parameter", None)
         try:
-            check_value(self.model.Params, d.target, base + d.amplitude)
+            if check is not None:
+                check(d.target, base + d.amplitude)
+            else:
+                check_value(self.model.Params, d.target, base + d.amplitude)
         except ConfigError as error:
             raise ConfigError(f"{where}: {error}") from None
         self._changes.append([float(d.start), end, d.target, float(d.amplitude), base, 0])

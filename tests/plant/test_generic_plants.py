@@ -186,3 +186,21 @@ def test_transfer_function_refuses_an_improper_path():
         TFParams(inputs=("u",), outputs=("y",),
                  paths=(TFPath(input="u", output="y", numerator=(1.0, 0.0, 0.0), denominator=(1.0, 1.0)),))
     assert caught.value.key == ("paths", 0, "numerator") and "proper" in str(caught.value)
+
+
+def test_a_block_parameter_changes_during_a_run_and_a_bad_value_is_refused():
+    model = diagram({"name": "x", "type": "integrator", "input": "u", "params": {"high": 10.0}},
+                    {"name": "y", "type": "dead_time", "input": "x", "params": {"delay": 0.05}})
+    assert model.parameter_names == ("x.gain", "x.low", "x.high", "y.delay", "y.initial")
+    _, y = run(model, lambda t: [1.0], 0.5)
+    model.set_parameter("x.gain", 3.0)            # from t = 0.5 s the ramp is three times as steep
+    x = [float(y[-1, 0]) + 0.05]
+    for k in range(50):
+        x = integrate(model, 0.5 + k * 0.01, x, [1.0], 0.01, 1e-3)
+    assert model.parameter("x.gain") == 3.0
+    assert x[0] == pytest.approx(0.5 + 3.0 * 0.5, abs=1e-9)
+    assert model.measure(x, [1.0])[0] == pytest.approx(2.0 - 3.0 * 0.05, abs=1e-9)   # the delay's record carried on
+    with pytest.raises(Exception, match=r"plant parameter y\.delay: expected a value > 0, found -1"):
+        model.check_parameter("y.delay", -1.0)
+    with pytest.raises(KeyError, match="x.gain, x.low"):
+        model.parameter("x.time_constant")

@@ -150,3 +150,19 @@ def test_a_profile_without_a_plant_refuses_what_needs_one_in_one_line(tank, rtct
     lines = run.stderr.strip().splitlines()
     assert len(lines) == 1, run.stderr
     assert f"{what} needs a plant, and profile 'tank-level' has no plant: section" in lines[0]
+
+
+def test_a_block_parameter_changes_as_a_disturbance_and_an_unknown_one_is_named(tank):
+    from rtctl.scan.session import simulate
+
+    text = tank.read_text().replace("  max_step: 2 ms\n", "  max_step: 2 ms\n  disturbances:\n"
+                                    "    - {kind: parameter, target: outflow.gain, start: 3 s, amplitude: 2.0e-3}\n")
+    tank.write_text(text)
+    run = simulate(load_profile(str(tank)), duration=10.0)
+    level = run.inputs["level"]
+    before, after = level[(run.t > 2.0) & (run.t < 3.0)], level[(run.t > 3.0) & (run.t < 3.5)]
+    assert abs(before.mean() - 0.5) < 0.01 and after.min() < 0.49   # the outlet doubles: the level dips
+    assert abs(level[-1] - 0.5) < 0.01                              # and the PI brings it back
+    tank.write_text(text.replace("target: outflow.gain", "target: outflow.gian"))
+    with pytest.raises(ConfigError, match=r"expected a block-diagram parameter \(pump_ramp.rising, "):
+        simulate(load_profile(str(tank)), duration=0.1)
