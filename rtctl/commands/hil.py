@@ -53,7 +53,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     test.add_argument("--cpu", type=int, default=None, help="pin the emulator and the runtime to this one CPU")
     test.add_argument("--json", metavar="FILE", help="also write the report as JSON")
     test.add_argument("--tolerance", type=float, default=None,
-                      help="allowed HIL - sim difference of the pendulum-angle RMS, rad, or of the settling time, s, for a settle: profile (default: see docs)")
+                      help="allowed HIL - sim difference of the pendulum-angle RMS, rad, or for a settle: profile "
+                           "of the settling time, s (default: see docs)")
 
 
 def main(args: argparse.Namespace) -> int:

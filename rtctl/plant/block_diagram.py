@@ -100,7 +100,7 @@ class BlockDiagram(PlantModel):
         return self.params.blocks[i].params[key]
 
     def check_parameter(self, name: str, value: float) -> float:
-        """``value`` for ``BLOCK.PARAMETER`` if the block takes it (ConfigError otherwise); raises KeyError for no such name."""
+        """``value`` if block parameter ``BLOCK.PARAMETER`` takes it, else ConfigError; KeyError for no such name."""
         i, key = self._block(name)
         return self._changed(i, key, value).blocks[i].params[key]
 

@@ -92,7 +92,8 @@ def test_a_state_space_matrix_of_the_wrong_shape_names_matrix_and_shapes(write_p
     path = write_profile(text)
     with pytest.raises(ConfigError) as caught:
         load_profile(str(path))
-    assert re.search(rf"variant\.yaml:{_line(path, 'b: [[0, 1]')}: plant\.params\.b: expected a 2x1 matrix \(2 states x 1 inputs\), "
+    line = _line(path, "b: [[0, 1]")
+    assert re.search(rf"variant\.yaml:{line}: plant\.params\.b: expected a 2x1 matrix \(2 states x 1 inputs\), "
                      r"found <2x2>$", str(caught.value))
 
 
