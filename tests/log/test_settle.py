@@ -42,7 +42,8 @@ def test_overshoot_is_the_peak_past_the_setpoint_as_a_fraction_of_the_step():
     r = _feed(watch, step, 6.0).result()
     assert r["overshoot"] == pytest.approx(math.exp(-zeta * math.pi / math.sqrt(1 - zeta ** 2)), abs=1e-4)
     assert r["settled"]
-    assert r["misses"] == [f"settling time {r['settling_time_s']:.3g} s > 2 s", f"overshoot {100 * r['overshoot']:.3g} % > 20 %"]
+    assert r["misses"] == [f"settling time {r['settling_time_s']:.3g} s > 2 s",
+                           f"overshoot {100 * r['overshoot']:.3g} % > 20 %"]
 
 
 def test_a_signal_that_never_enters_the_band_does_not_settle():
@@ -50,7 +51,8 @@ def test_a_signal_that_never_enters_the_band_does_not_settle():
     r = verdict.result()
     assert not r["settled"] and r["settling_time_s"] is None
     assert r["steady_state_error"] == pytest.approx(0.1)
-    assert verdict.text() == "does not settle within ±0.01 m to 0.5 m by 2.00 s (error 0.1 m at the end), overshoot 0 %"
+    assert verdict.text() == ("does not settle within ±0.01 m to 0.5 m by 2.00 s (error 0.1 m at the end), "
+                              "overshoot 0 %")
 
 
 def test_a_downward_step_a_judged_start_and_a_trace_setpoint():
