@@ -26,7 +26,7 @@ rows; ``d`` may be left out (zeros).  Shapes are checked at load::
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -87,9 +87,19 @@ class Params:
             check_shape("d", self.d, p, m, f"{p} outputs x {m} inputs")
 
 
-def _rows(matrix: Matrix) -> list[tuple[tuple[int, float], ...]]:
-    """Each row's nonzero entries as (column, value): the derivative loops over these only."""
-    return [tuple((j, float(v)) for j, v in enumerate(row) if v != 0.0) for row in matrix]
+def _affine(a: Matrix, b: Matrix) -> Callable[[Sequence[float], Sequence[float]], list[float]]:
+    """``f(x, u) = A x + B u`` as one compiled list expression of its nonzero terms.
+
+    Built once at construction from the coefficients alone (floats written with
+    ``repr``, exact; indices), so a step costs what a hand-written model's does,
+    not a loop over matrix rows.
+    """
+    rows = []
+    for row_a, row_b in zip(a, b):
+        terms = [f"{float(v)!r} * x[{j}]" for j, v in enumerate(row_a) if v != 0.0]
+        terms += [f"{float(v)!r} * u[{j}]" for j, v in enumerate(row_b) if v != 0.0]
+        rows.append(" + ".join(terms) or "0.0")
+    return eval(f"lambda x, u: [{', '.join(rows)}]", {"__builtins__": {}})  # noqa: S307 (numbers only)
 
 
 class StateSpace(PlantModel):
@@ -104,7 +114,8 @@ class StateSpace(PlantModel):
         self.input_names = tuple(params.inputs)
         self.output_names = tuple(params.outputs)
         d = params.d if params.d is not None else tuple((0.0,) * len(params.inputs) for _ in params.outputs)
-        self._a, self._b, self._c, self._d = _rows(params.a), _rows(params.b), _rows(params.c), _rows(d)
+        self._next = _affine(params.a, params.b)       # A x + B u: dx/dt, or x[k+1]
+        self._output = _affine(params.c, d)            # C x + D u
         self.sample_period = params.sample_period
         self.sampled = params.sample_period is not None
         #: u[k], latched in the first integration step after the sample instant k T
@@ -115,7 +126,7 @@ class StateSpace(PlantModel):
     def derivatives(self, t: float, x: Sequence[float], u: Sequence[float]) -> list[float]:
         if self.sampled:
             return list(self._zero)
-        return [sum(v * x[j] for j, v in a) + sum(v * u[j] for j, v in b) for a, b in zip(self._a, self._b)]
+        return self._next(x, u)
 
     def after_step(self, t0: float, t1: float, x: list[float], u: Sequence[float]) -> list[float]:
         """x[k+1] = A x[k] + B u[k] at every sample instant (k+1) T in (t0, t1]; u[k] latched after k T."""
@@ -126,13 +137,12 @@ class StateSpace(PlantModel):
             self._latched = list(u)
         period = self.sample_period
         for _ in range(math.floor(t1 / period + 1e-9) - math.floor(t0 / period + 1e-9)):
-            held = self._latched
-            x = [sum(v * x[j] for j, v in a) + sum(v * held[j] for j, v in b) for a, b in zip(self._a, self._b)]
+            x = self._next(x, self._latched)
             self._latched = list(u)
         return x
 
     def measure(self, x: Sequence[float], u: Sequence[float]) -> list[float]:
-        return [sum(v * x[j] for j, v in c) + sum(v * u[j] for j, v in d) for c, d in zip(self._c, self._d)]
+        return self._output(x, u)
 
     def linear_model(self) -> tuple[np.ndarray, np.ndarray]:
         """The exact (A, B) for design; a discrete model's are its (Ad, Bd) at ``sample_period``."""
