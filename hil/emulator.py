@@ -1,9 +1,9 @@
 """The plant emulator: the profile's plant model integrated in real time.
 
 It plays the machine for hardware-in-the-loop tests: a thread integrates the
-plant (:func:`rtctl.plant.build`) on its
-own absolute-deadline monotonic loop at ``oversample`` x the controller's scan
-rate, and the device servers (Modbus, CAN, serial) read its encoders and
+plant (:func:`rtctl.plant.build`: a seed model, a generic plant or the user's
+own) on its own absolute-deadline monotonic loop at ``oversample`` x the
+controller's scan rate, and the device servers (Modbus, CAN, serial) read its encoders and
 drive its actuators through :meth:`raw_inputs` and :meth:`command`.
 
 Conversions are the profile's channel scalings, exactly as the simulated
