@@ -22,6 +22,7 @@ Budget: the 10 ms scan; a PLC-style program step should stay within ~10 µs medi
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import math
 import os
@@ -72,34 +73,21 @@ def time_scans(program, image, inputs, dt) -> list[int]:
     return out
 
 
-#: what one process of one tree runs: build the default flow, a warm-up pass, then a timed pass; prints ns per scan
-_WORKER = """
-import json, math, sys, time
-from rtctl.profile.loader import load_profile
-from rtctl.scan.runtime import build_program, new_image
-profile = load_profile("cp1h-cart")
-inputs = json.load(open(sys.argv[1]))
-program = build_program(profile, "plc-flow")
-image = new_image(profile)
-program.bind(image)
-program.travel_limit = math.inf
-raw, values, dt = image.raw_inputs, image.inputs, profile.scan.period
-angle, position, scan, clock = program.angle_index, program.position_index, program.scan, time.perf_counter_ns
-out = []
-for timed in (False, True):
-    program.start(0.0)
-    t = 0.0
-    for word, x in inputs:
-        raw[angle] = word
-        values[position] = x
-        t0 = clock()
-        scan(t, dt, image)
-        if timed:
-            out.append(clock() - t0)
-        t += dt
-assert program.fault is None, program.fault
-print(json.dumps(out))
-"""
+#: what one process of one tree runs: this module's own prepared() and time_scans(), a warm-up pass, then a
+#: timed pass; prints ns per scan (only rtctl APIs the previous tree has too)
+_WORKER = "\n".join([
+    "import json, math, sys, time",
+    "from rtctl.profile.loader import load_profile",
+    "from rtctl.scan.runtime import build_program, new_image",
+    inspect.getsource(prepared), inspect.getsource(time_scans),
+    "profile = load_profile('cp1h-cart')",
+    "program, image = prepared(profile, 'plc-flow')",
+    "inputs = json.load(open(sys.argv[1]))",
+    "time_scans(program, image, inputs, profile.scan.period)",
+    "ns = time_scans(program, image, inputs, profile.scan.period)",
+    "assert program.fault is None, program.fault",
+    "print(json.dumps(ns))",
+])
 
 
 def against(profile, other: Path, rounds: int) -> None:

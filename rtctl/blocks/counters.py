@@ -29,6 +29,18 @@ INT_MIN, INT_MAX = -32768, 32767
 
 
 class _Counter(Block):
+    """What the counters share: PV, CV, the count inputs' memories.
+
+    Parameters
+    ----------
+    preset_value
+        PV, counts (CTD and CTUD: loaded into CV by LD).
+    cv_min, cv_max
+        The counter's range (INT: -32768..32767).
+    name
+        Used in messages.
+    """
+
     __slots__ = ("name", "preset_value", "cv", "cv_min", "cv_max", "ranges", "retained_ranges", "_cu", "_cd")
 
     def __init__(self, preset_value: int, *, cv_min: int = INT_MIN, cv_max: int = INT_MAX, name: str = "") -> None:
@@ -59,17 +71,7 @@ class _Counter(Block):
 
 
 class CTU(_Counter):
-    """Up counter: ``q = ctu.update(cu, r)``.
-
-    Parameters
-    ----------
-    preset_value
-        PV, counts.
-    cv_min, cv_max
-        The counter's range (INT: -32768..32767).
-    name
-        Used in messages.
-    """
+    """Up counter: ``q = ctu.update(cu, r)``; parameters as :class:`_Counter`."""
 
     __slots__ = ("q",)
 
@@ -97,17 +99,7 @@ class CTU(_Counter):
 
 
 class CTD(_Counter):
-    """Down counter: ``q = ctd.update(cd, ld)``.
-
-    Parameters
-    ----------
-    preset_value
-        PV, counts (loaded into CV by LD).
-    cv_min, cv_max
-        The counter's range (INT: -32768..32767).
-    name
-        Used in messages.
-    """
+    """Down counter: ``q = ctd.update(cd, ld)``; parameters as :class:`_Counter`."""
 
     __slots__ = ("q",)
 
@@ -135,17 +127,7 @@ class CTD(_Counter):
 
 
 class CTUD(_Counter):
-    """Up-down counter: ``qu = ctud.update(cu, cd, r, ld)``.
-
-    Parameters
-    ----------
-    preset_value
-        PV, counts.
-    cv_min, cv_max
-        The counter's range (INT: -32768..32767).
-    name
-        Used in messages.
-    """
+    """Up-down counter: ``qu = ctud.update(cu, cd, r, ld)``; parameters as :class:`_Counter`."""
 
     __slots__ = ()
 

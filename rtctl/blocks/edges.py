@@ -18,19 +18,25 @@ from __future__ import annotations
 from rtctl.blocks.block import Block
 
 
-class R_TRIG(Block):
-    """Rising-edge detector: ``q = r_trig.update(clk)``, true for one scan when CLK goes true."""
+class _Edge(Block):
+    """The memory M an edge detector keeps, and its Q."""
 
     __slots__ = ("name", "q", "_m")
 
     def __init__(self, *, name: str = "") -> None:
-        self.name = name or "R_TRIG"
+        self.name = name or type(self).__name__
         self.reset()
 
     def reset(self) -> None:
         """Memory M false (as before the first scan), Q false."""
         self.q = False
         self._m = False
+
+
+class R_TRIG(_Edge):
+    """Rising-edge detector: ``q = r_trig.update(clk)``, true for one scan when CLK goes true."""
+
+    __slots__ = ()
 
     def update(self, clk: bool) -> bool:
         """One scan with input CLK; returns Q."""
@@ -43,19 +49,10 @@ class R_TRIG(Block):
         return q
 
 
-class F_TRIG(Block):
+class F_TRIG(_Edge):
     """Falling-edge detector: ``q = f_trig.update(clk)``, true for one scan when CLK goes false."""
 
-    __slots__ = ("name", "q", "_m")
-
-    def __init__(self, *, name: str = "") -> None:
-        self.name = name or "F_TRIG"
-        self.reset()
-
-    def reset(self) -> None:
-        """Memory M false (as before the first scan), Q false."""
-        self.q = False
-        self._m = False
+    __slots__ = ()
 
     def update(self, clk: bool) -> bool:
         """One scan with input CLK; returns Q."""

@@ -86,6 +86,7 @@ from rtctl.blocks.filters import FirstOrderLag
 from rtctl.errors import ConfigError
 from rtctl.profile.fields import number, option
 
+_floor = math.floor
 NO_INTEGRAL = 9999
 #: words an operator may change online, per block (``<block>.<word>`` in a program's parameters and the HMI)
 ONLINE_WORDS = ("set_value", "proportional_band", "integral_constant", "derivative_constant",
@@ -300,9 +301,9 @@ class Pid190(Block):
     """
 
     __slots__ = ("name", "bumpless", "derivative_filter", "words", "mv", "mv_above", "mv_below",
-                 "sampling_error", "executed", "executions", "_on", "_pending", "_sv", "_kp", "_ti",
+                 "sampling_error", "executed", "executions", "active", "_pending", "_sv", "_kp", "_ti",
                  "_td", "_tau", "_sign", "_weight", "_mv0", "_low", "_high", "_full", "_const_change",
-                 "_integral", "_pv_rate", "_sv_filter", "_acc", "_since")
+                 "_integral", "_pv_rate", "_sv_filter", "_acc", "_since", "_integral_on", "_derivative_on")
 
     def __init__(self, words: Pid190Words, *, bumpless: bool = False, derivative_filter: float = 0.0,
                  name: str = "PID(190)") -> None:
@@ -318,11 +319,13 @@ class Pid190(Block):
         self.sampling_error = False
         self.executed = False
         self.executions = 0
-        self._on = False
+        #: True while the input is ON
+        self.active = False
         self._pending = False
         self._integral = 0.0
         #: the derivative on PV, -s·Td·dPV/dt through a lag of derivative_filter·Td (Td, filter set at each load)
         self._pv_rate = Derivative(0.0, 0.0, name=f"{name} derivative")
+        self._derivative_on = False
         #: the 2-PID set-value filter's lag, time constant Ti
         self._sv_filter = FirstOrderLag(0.0, name=f"{name} set-value filter")
         self._acc = 0.0
@@ -385,7 +388,11 @@ class Pid190(Block):
         if constants:
             kp, ti, td = gains_from_words(w)
             self._kp, self._ti, self._td = kp, ti, td
-            self._sv_filter.time_constant = 0.0 if ti == math.inf else ti
+            self._integral_on = ti != math.inf
+            self._sv_filter.time_constant = ti if self._integral_on else 0.0
+            if td > 0.0 and not self._derivative_on:
+                self._pv_rate.reset()  # switched on: rates from the next sample on
+            self._derivative_on = td > 0.0
             self._pv_rate.gain = -self._sign * td
             self._pv_rate.filter_time = self.derivative_filter * td
 
@@ -404,14 +411,14 @@ class Pid190(Block):
         """
         self.executed = False
         if not on:
-            self._on = False
+            self.active = False
             return self.mv
         if pv < 0.0:
             pv = 0.0
         elif pv > self._full:
             pv = self._full
-        if not self._on:
-            self._on = True
+        if not self.active:
+            self.active = True
             self._start(pv)
             return self.mv
         self._acc += dt
@@ -450,41 +457,37 @@ class Pid190(Block):
         self._compute(pv, 0.0)
 
     def _compute(self, pv: float, h: float) -> None:
-        sign = self._sign
         sv = self._sv
-        ti = self._ti
-        if ti != math.inf:
+        if self._integral_on:
             lag = self._sv_filter.update(sv, h) if h > 0.0 else self._sv_filter.y
             target = self._weight * sv + (1.0 - self._weight) * lag
+            error = self._sign * (target - pv)
+            step = error * h / self._ti if h > 0.0 else 0.0
         else:
-            target = sv
-        error = sign * (target - pv)
-        derivative = self._pv_rate.update(pv, h)
-        step = error * h / ti if (ti != math.inf and h > 0.0) else 0.0
+            error = self._sign * (sv - pv)
+            step = 0.0
+        derivative = self._pv_rate.update(pv, h) if self._derivative_on else self._pv_rate.y
         kp = self._kp
         u = self._mv0 + kp * (error + self._integral + step + derivative)
-        above = u > self._high
-        below = u < self._low
+        high = self._high
+        low = self._low
+        above = u > high
+        below = u < low
         if (above and step > 0.0) or (below and step < 0.0):
             u -= kp * step
         else:
             self._integral += step
         self.mv_above = above
         self.mv_below = below
-        if u > self._high:
-            u = self._high
-        elif u < self._low:
-            u = self._low
-        self.mv = float(math.floor(u + 0.5))
+        if u > high:
+            u = high
+        elif u < low:
+            u = low
+        self.mv = float(_floor(u + 0.5))
         self.executed = True
         self.executions += 1
 
     # -- inspection ----------------------------------------------------------------------
-    @property
-    def active(self) -> bool:
-        """True while the input is ON."""
-        return self._on
-
     @property
     def gains(self) -> tuple[float, float, float]:
         """Active (Kp, Ti, Td): counts/count, s, s."""

@@ -43,6 +43,16 @@ TIME_TOLERANCE = 1e-9
 
 
 class _Timer(Block):
+    """What TON, TOF and TP share: PT, Q, ET and the input's memory.
+
+    Parameters
+    ----------
+    preset_time
+        PT, s (>= 0).
+    name
+        Used in messages.
+    """
+
     __slots__ = ("name", "preset_time", "q", "et", "_in", "_start")
     ranges: ClassVar[dict[str, Range]] = {"preset_time": TIME}
 
@@ -60,15 +70,7 @@ class _Timer(Block):
 
 
 class TON(_Timer):
-    """On-delay timer: ``q = ton.update(in_, t)``.
-
-    Parameters
-    ----------
-    preset_time
-        PT, s (>= 0).
-    name
-        Used in messages.
-    """
+    """On-delay timer: ``q = ton.update(in_, t)``; parameters as :class:`_Timer`."""
 
     __slots__ = ()
 
@@ -99,15 +101,7 @@ class TON(_Timer):
 
 
 class TOF(_Timer):
-    """Off-delay timer: ``q = tof.update(in_, t)``.
-
-    Parameters
-    ----------
-    preset_time
-        PT, s (>= 0).
-    name
-        Used in messages.
-    """
+    """Off-delay timer: ``q = tof.update(in_, t)``; parameters as :class:`_Timer`."""
 
     __slots__ = ()
 
@@ -134,15 +128,7 @@ class TOF(_Timer):
 
 
 class TP(_Timer):
-    """Pulse timer: ``q = tp.update(in_, t)``.
-
-    Parameters
-    ----------
-    preset_time
-        PT, the pulse length, s (>= 0; 0 gives no pulse).
-    name
-        Used in messages.
-    """
+    """Pulse timer: ``q = tp.update(in_, t)``; PT is the pulse length (0 gives no pulse)."""
 
     __slots__ = ()
 
