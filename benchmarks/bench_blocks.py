@@ -3,7 +3,7 @@
 Side by side in one process, interleaved in rounds so host stalls hit all
 alike.  Each figure is the time of a loop of calls over prepared inputs minus
 the time of the same loop doing nothing (so the loop and the argument
-unpacking are not counted), per call, median over the rounds:
+unpacking are not counted), per call, the best (least disturbed) round:
 
 * every timer, edge, latch and counter against a bare method call with the
   same arguments (``def update(self, a, b): return a``); target <= 3x;
@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import statistics
 import time
 
 from rtctl.blocks import CTD, CTU, CTUD, F_TRIG, RS, SR, TOF, TON, TP, Pid, R_TRIG
@@ -139,21 +138,27 @@ def time_loop(f, inputs, loops=LOOPS) -> int:
     return time.perf_counter_ns() - t0
 
 
-def measure(named: dict, rounds: int) -> dict[str, float]:
-    """Net ns per call of each callable (loop minus an empty loop of the same arity), median over rounds."""
+def measure(named: dict, rounds: int) -> dict[str, tuple[float, float, float]]:
+    """Per callable: (net ns per call, net ns of the bare method call with its arity, ratio).
+
+    Each loop (the block's, the bare call's, the empty one) is timed once per round, back to back; its
+    best round is taken (on a shared machine a stall only ever adds time) and the empty loop's best is
+    subtracted from the other two."""
     bare = Bare()
     baselines = {1: bare.one, 2: bare.two, 3: bare.three, 4: bare.four}
-    samples: dict[str, list[float]] = {name: [] for name in named}
-    samples.update({f"bare method call ({n} args)": [] for n in baselines})
+    best: dict[str, list[float]] = {name: [math.inf] * 3 for name in named}
     for _ in range(rounds):
         for name, (f, inputs) in named.items():
-            n = len(inputs)
-            empty = time_loop(None, inputs, EMPTY)
-            samples[name].append((time_loop(f, inputs) - empty) / n)
-            arity = len(inputs[0])
-            key = f"bare method call ({arity} args)"
-            samples[key].append((time_loop(baselines[arity], inputs) - empty) / n)
-    return {name: statistics.median(values) for name, values in samples.items() if values}
+            loops = best[name]
+            loops[0] = min(loops[0], time_loop(None, inputs, EMPTY))
+            loops[1] = min(loops[1], time_loop(f, inputs))
+            loops[2] = min(loops[2], time_loop(baselines[len(inputs[0])], inputs))
+    figures = {}
+    for name, (empty, block, base) in best.items():
+        n = len(named[name][1])
+        cost, base_cost = (block - empty) / n, (base - empty) / n
+        figures[name] = (cost, base_cost, cost / base_cost)
+    return figures
 
 
 def main() -> None:
@@ -162,25 +167,20 @@ def main() -> None:
     parser.add_argument("--calls", type=int, default=20000)
     args = parser.parse_args()
     logic = cases(args.calls)
-    arity = {name: len(inputs[0]) for name, (_, inputs) in logic.items()}
     figures = measure(logic, args.rounds)
-    print(f"ns per call, net of the loop; median of {args.rounds} interleaved rounds of {args.calls} calls "
+    print(f"ns per call, net of the loop; best of {args.rounds} interleaved rounds of {args.calls} calls "
           "(measured under the shared machine's load)")
     print(f"{'block':<34}{'ns/call':>9}{'bare ns':>9}{'ratio':>8}   target <= 3x")
-    worst = 0.0
-    for name in logic:
-        bare = figures[f"bare method call ({arity[name]} args)"]
-        ratio = figures[name] / bare
-        worst = max(worst, ratio)
-        print(f"{name:<34}{figures[name]:>9.1f}{bare:>9.1f}{ratio:>7.2f}x")
-    print(f"largest ratio: {worst:.2f}x")
+    for name, (cost, base, ratio) in figures.items():
+        print(f"{name:<34}{cost:>9.1f}{base:>9.1f}{ratio:>7.2f}x")
+    print(f"largest ratio: {max(ratio for _, _, ratio in figures.values()):.2f}x")
     pids = pid_cases(args.calls)
     figures = measure(pids, args.rounds)
-    simple = figures["simple-pid 2.x"]
+    simple = figures["simple-pid 2.x"][0]
     print()
     print(f"{'PID, output limits, dt passed in':<34}{'ns/call':>9}{'speed-up':>10}   target >= 2x")
-    for name in pids:
-        print(f"{name:<34}{figures[name]:>9.1f}{simple / figures[name]:>9.2f}x")
+    for name, (cost, _, _) in figures.items():
+        print(f"{name:<34}{cost:>9.1f}{simple / cost:>9.2f}x")
 
 
 if __name__ == "__main__":

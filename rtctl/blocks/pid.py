@@ -69,7 +69,8 @@ _COMMON = {"setpoint_weight": _WEIGHT, "derivative_weight": _WEIGHT, "output_low
 _ISA = {"gain": _GAIN, "integral_time": _INTEGRAL_TIME, "derivative_time": TIME}
 _PARALLEL = {"proportional_gain": _NON_NEGATIVE, "integral_gain": _NON_NEGATIVE,
              "derivative_gain": Range(0.0, unit="s")}
-_CLAMPING, _BACK_CALCULATION, _NONE = 0, 1, 2
+_CLAMPING, _BACK_CALCULATION, _NONE = 0, 1, 2  # (update compares the literals)
+_MANUAL, _AUTO, _TO_AUTO = 0, 1, 2  # _TO_AUTO: switched to auto, the bumpless start at the next scan
 _ANTI_WINDUP = {"clamping": _CLAMPING, "back-calculation": _BACK_CALCULATION, "none": _NONE}
 
 
@@ -112,8 +113,8 @@ class Pid(Block):
     __slots__ = ("name", "form", "ranges", "gain", "integral_time", "derivative_time", "proportional_gain",
                  "integral_gain", "derivative_gain", "derivative_filter", "filter_time", "setpoint_weight",
                  "derivative_weight", "output_low", "output_high", "anti_windup", "tracking_time", "action",
-                 "auto", "manual_output", "output", "p", "integral", "d", "saturated",
-                 "_kp", "_ki", "_kd", "_tf", "_sign", "_windup", "_was_auto", "_started", "_last", "_r", "_y",
+                 "_mode", "manual_output", "output", "integral", "d", "saturated",
+                 "_kp", "_ki", "_kd", "_tf", "_sign", "_windup", "_started", "_last", "_r", "_y",
                  "_p_gain", "_p_weight", "_i_gain", "_d_weight", "_per_tracking_time")
     retained_ranges: ClassVar[dict[str, Range]] = {"integral": ANY, "auto": SWITCH, "manual_output": ANY}
 
@@ -156,17 +157,17 @@ class Pid(Block):
                   "output_low": output_low, "output_high": output_high,
                   "tracking_time": tracking_time if tracking_time is not None else (
                       integral_time if form == "isa" and math.isfinite(integral_time) else 1.0),
-                  "auto": 1.0 if auto else 0.0, "manual_output": manual_output}
+                  "manual_output": manual_output}
         for key, value in values.items():
             limits = ranges.get(key)
             setattr(self, key, limits.check(name, key, value) if limits is not None else value)
         self._check_limits(self.output_low, self.output_high, self.manual_output)
-        self.auto = self.auto == 1.0
-        self.output = self.p = self.integral = self.d = 0.0
+        self._mode = _AUTO if auto else _MANUAL
+        self.output = self.integral = self.d = 0.0
         self.saturated = 0
-        self._was_auto = self.auto
         self._started = False
-        self._last = self._r = self._y = 0.0
+        self._last = 0.0
+        self._r = self._y = math.nan  # no scan yet
         self._derive()
 
     # -- parameters ----------------------------------------------------------------------
@@ -199,9 +200,30 @@ class Pid(Block):
                               f"{low:g}..{high:g}, found {manual:g}")
 
     def parameters(self) -> dict[str, float]:
-        values = {name: float(getattr(self, name)) for name in self.ranges}
-        values["auto"] = 1.0 if self.auto else 0.0
+        values = {name: float(getattr(self, name)) for name in self.ranges if name != "auto"}
+        values["auto"] = 1.0 if self._mode else 0.0
+        if self._mode:
+            values["manual_output"] = self.output  # in auto the manual output follows the output
         return values
+
+    @property
+    def auto(self) -> bool:
+        """True in auto; setting it switches bumplessly (to manual at the last output, to auto from it)."""
+        return self._mode != _MANUAL
+
+    @auto.setter
+    def auto(self, value: bool) -> None:
+        if value:
+            if self._mode == _MANUAL:
+                self._mode = _TO_AUTO
+        elif self._mode != _MANUAL:
+            self._mode = _MANUAL
+            self.manual_output = self.output
+
+    @property
+    def p(self) -> float:
+        """The proportional term of the last scan, output units."""
+        return self._p_gain * (self._p_weight * self._r - self._y)
 
     def _cross_check(self, name: str, value: float) -> None:
         if name in ("output_low", "output_high"):
@@ -216,11 +238,14 @@ class Pid(Block):
             self.auto = value == 1.0
             return
         p_before = self._proportional(self._r, self._y)
+        kd_before = self._kd
         setattr(self, name, value)
         if name in ("output_low", "output_high"):
             self.manual_output = min(max(self.manual_output, self.output_low), self.output_high)
         self._derive()
-        if self._started and self._ki > 0.0:  # a retune of K or b does not kick the output: the integral
+        if name in ("derivative_time", "derivative_gain", "derivative_filter", "filter_time"):
+            self._started = self._started and self._kd != 0.0 and kd_before != 0.0  # D restarts from a sample
+        if self._y == self._y and self._ki > 0.0:  # a retune of K or b does not kick the output: the integral
             self.integral += p_before - self._proportional(self._r, self._y)  # takes up the change of P
 
     def _proportional(self, r: float, y: float) -> float:
@@ -232,7 +257,8 @@ class Pid(Block):
 
     # -- retained state ------------------------------------------------------------------
     def retained(self) -> dict[str, float]:
-        return {"integral": self.integral, "auto": 1.0 if self.auto else 0.0, "manual_output": self.manual_output}
+        return {"integral": self.integral, "auto": 1.0 if self._mode else 0.0,
+                "manual_output": self.output if self._mode else self.manual_output}
 
     def check_restore(self, values):
         checked = super().check_restore(values)
@@ -245,8 +271,8 @@ class Pid(Block):
             self.integral = values["integral"]
         if "manual_output" in values:
             self.manual_output = values["manual_output"]
-        if "auto" in values:
-            self.auto = self._was_auto = values["auto"] == 1.0
+        if "auto" in values:  # the integral is the restored one: no bumpless start on top of it
+            self._mode = _AUTO if values["auto"] == 1.0 else _MANUAL
 
     # -- the scan ----------------------------------------------------------------------------
     def update(self, setpoint: float, measurement: float, dt: float, feedforward: float = 0.0) -> float:
@@ -258,56 +284,52 @@ class Pid(Block):
             self.output = error
             return error
         p = self._p_gain * (self._p_weight * setpoint - y)
-        ed = self._d_weight * setpoint - self._sign * y
-        if self._started:
-            d = self.d
-            if dt > 0.0 and self._kd != 0.0:
-                tf = self._tf
-                self.d = d = (tf * d + self._kd * (ed - self._last)) / (tf + dt)
-        else:
-            self._started = True
-            d = self.d
-        self._last = ed
+        d = self.d
+        if self._kd != 0.0:
+            ed = self._d_weight * setpoint - self._sign * y
+            if self._started:
+                if dt > 0.0:
+                    tf = self._tf
+                    self.d = d = (tf * d + self._kd * (ed - self._last)) / (tf + dt)
+            else:
+                self._started = True
+            self._last = ed
         self._r = setpoint
         self._y = y
-        high = self.output_high
-        low = self.output_low
-        if self.auto:
-            if not self._was_auto:
-                self._was_auto = True
+        mode = self._mode
+        if mode:
+            if mode == _TO_AUTO:  # bumpless: the first auto output is the last manual one
+                self._mode = _AUTO
                 self.integral = self.output - p - d - feedforward
             v = p + self.integral + d + feedforward
-            if v > high:
-                u = high
+            if v > self.output_high:
+                u = self.output_high
                 saturated = 1
-            elif v < low:
-                u = low
+            elif v < self.output_low:
+                u = self.output_low
                 saturated = -1
             else:
                 u = v
                 saturated = 0
             step = self._i_gain * error * dt
             windup = self._windup
-            if windup == _CLAMPING:
+            if windup == 0:  # clamping: no step that drives a saturated output further out
                 if saturated == 0 or (step > 0.0) != (saturated > 0):
                     self.integral += step
-            elif windup == _BACK_CALCULATION:
+            elif windup == 1:  # back-calculation
                 self.integral += step + (u - v) * dt * self._per_tracking_time
             else:
                 self.integral += step
-            self.manual_output = u
         else:
-            self._was_auto = False
             u = self.manual_output
-            if u > high:
-                u = high
+            if u > self.output_high:
+                u = self.output_high
                 saturated = 1
-            elif u < low:
-                u = low
+            elif u < self.output_low:
+                u = self.output_low
                 saturated = -1
             else:
                 saturated = 0
         self.saturated = saturated
-        self.p = p
         self.output = u
         return u

@@ -85,6 +85,12 @@ def test_online_words_and_the_drive_check(profile):
     assert program.pids[0].words.proportional_band == 140
     with pytest.raises(ConfigError, match="no online parameter"):
         program.set_parameter("pendulum.proportional_band", 100)
+    program.set_parameter("swing.accel_limit", 1.5)  # the swing-up rungs' LIMT follows
+    assert (program.pump.push_limit.minimum, program.pump.push_limit.maximum) == (-1.5, 1.5)
+    with pytest.raises(ConfigError, match="swing: gain expected"):
+        program.set_parameter("swing.gain", -1.0)
+    assert program.parameters()["swing.gain"] == 0.5
+    assert program.retained_state() == {}  # PID(190) initialises its work area at each OFF->ON edge
     bad = load_profile("cp1h-cart", {"plant": {"params": {"pulses_per_rev": 10000}}})
     with pytest.raises(ConfigError, match="travel_per_pulse"):
         build_program(bad, None)
