@@ -133,6 +133,8 @@ class CTUD(_Counter):
 
     def update(self, cu: bool, cd: bool, r: bool = False, ld: bool = False) -> bool:
         """One scan with inputs CU, CD, R, LD; returns QU (CV >= PV); QD (CV <= 0) is :attr:`qd`."""
+        if cu is self._cu and cd is self._cd and not (r or ld):  # no input changed: nothing to count
+            return self.cv >= self.preset_value
         if cu:
             if self._cu:
                 up = False
