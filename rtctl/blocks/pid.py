@@ -105,7 +105,7 @@ class Pid(Block):
     auto
         Start in auto (True) or in manual.
     manual_output
-        The output in manual, output units.
+        The output in manual, output units (default 0, clamped into the limits).
     name
         Used in messages.
     """
@@ -126,7 +126,7 @@ class Pid(Block):
                  output_low: float = -math.inf, output_high: float = math.inf,
                  anti_windup: Literal["clamping", "back-calculation", "none"] = "clamping",
                  tracking_time: float | None = None, action: Literal["reverse", "direct"] = "reverse",
-                 auto: bool = True, manual_output: float = 0.0, name: str = "PID") -> None:
+                 auto: bool = True, manual_output: float | None = None, name: str = "PID") -> None:
         self.name = name
         if form not in ("isa", "parallel"):
             raise ConfigError(f"{name}: form expected 'isa' or 'parallel', found {form!r}")
@@ -157,10 +157,12 @@ class Pid(Block):
                   "output_low": output_low, "output_high": output_high,
                   "tracking_time": tracking_time if tracking_time is not None else (
                       integral_time if form == "isa" and math.isfinite(integral_time) else 1.0),
-                  "manual_output": manual_output}
+                  "manual_output": 0.0 if manual_output is None else manual_output}
         for key, value in values.items():
             limits = ranges.get(key)
             setattr(self, key, limits.check(name, key, value) if limits is not None else value)
+        if manual_output is None:  # 0 clamped into the limits
+            self.manual_output = min(max(0.0, self.output_low), self.output_high)
         self._check_limits(self.output_low, self.output_high, self.manual_output)
         self._mode = _AUTO if auto else _MANUAL
         self.output = self.integral = self.d = 0.0

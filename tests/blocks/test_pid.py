@@ -165,3 +165,8 @@ def test_a_nan_measurement_leaves_the_integral_and_derivative_state_alone():
     assert math.isnan(pid.update(1.0, math.nan, H))
     assert pid.integral == integral and not math.isnan(pid.d)
     assert not math.isnan(pid.update(1.0, 0.0, H))
+
+
+def test_limits_away_from_zero_need_no_manual_output_and_manual_starts_inside_them():
+    pid = Pid(gain=1.0, output_low=4.0, output_high=20.0, auto=False)  # a 4-20 mA output
+    assert pid.update(1.0, 0.0, H) == 4.0
