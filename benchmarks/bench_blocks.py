@@ -11,7 +11,9 @@ unpacking are not counted), per call, the best (least disturbed) round:
   back-calculation) against simple-pid's ``PID`` with the same gains and
   output limits called as ``pid(y, dt=h)``; target >= 2x faster.
 
-    python -m benchmarks.bench_blocks [--rounds 15] [--calls 20000]
+    python -m benchmarks.bench_blocks [--rounds 100] [--calls 2000]
+
+Many short rounds: the best of them is more likely to have run undisturbed on a shared machine.
 
 Timings belong here, never in a test (tests/blocks asserts allocation, not time).
 """
@@ -163,8 +165,8 @@ def measure(named: dict, rounds: int) -> dict[str, tuple[float, float, float]]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--rounds", type=int, default=15)
-    parser.add_argument("--calls", type=int, default=20000)
+    parser.add_argument("--rounds", type=int, default=100)
+    parser.add_argument("--calls", type=int, default=2000)
     args = parser.parse_args()
     logic = cases(args.calls)
     figures = measure(logic, args.rounds)

@@ -129,12 +129,16 @@ class CTD(_Counter):
 class CTUD(_Counter):
     """Up-down counter: ``qu = ctud.update(cu, cd, r, ld)``; parameters as :class:`_Counter`."""
 
-    __slots__ = ()
+    __slots__ = ("_qu",)
+
+    def __init__(self, preset_value: int, **kwargs) -> None:
+        super().__init__(preset_value, **kwargs)
+        self._qu = self.cv >= self.preset_value
 
     def update(self, cu: bool, cd: bool, r: bool = False, ld: bool = False) -> bool:
         """One scan with inputs CU, CD, R, LD; returns QU (CV >= PV); QD (CV <= 0) is :attr:`qd`."""
         if cu is self._cu and cd is self._cd and not (r or ld):  # no input changed: nothing to count
-            return self.cv >= self.preset_value
+            return self._qu
         if cu:
             if self._cu:
                 up = False
@@ -158,12 +162,16 @@ class CTUD(_Counter):
                 self.cv += 1
         elif down and self.cv > self.cv_min:
             self.cv -= 1
-        return self.cv >= self.preset_value
+        self._qu = qu = self.cv >= self.preset_value
+        return qu
+
+    def _outputs(self) -> None:
+        self._qu = self.cv >= self.preset_value
 
     @property
     def qu(self) -> bool:
         """QU: CV >= PV."""
-        return self.cv >= self.preset_value
+        return self._qu
 
     @property
     def qd(self) -> bool:

@@ -304,15 +304,18 @@ class Pid(Block):
                 self._mode = _AUTO
                 self.integral = self.output - p - d - feedforward
             v = p + self.integral + d + feedforward
-            if v > self.output_high:
-                u = self.output_high
-                saturated = 1
-            elif v < self.output_low:
-                u = self.output_low
-                saturated = -1
-            else:
-                u = v
-                saturated = 0
+        else:
+            v = self.manual_output
+        if v > self.output_high:
+            u = self.output_high
+            saturated = 1
+        elif v < self.output_low:
+            u = self.output_low
+            saturated = -1
+        else:
+            u = v
+            saturated = 0
+        if mode:
             step = self._i_gain * error * dt
             windup = self._windup
             if windup == 0:  # clamping: no step that drives a saturated output further out
@@ -322,16 +325,6 @@ class Pid(Block):
                 self.integral += step + (u - v) * dt * self._per_tracking_time
             else:
                 self.integral += step
-        else:
-            u = self.manual_output
-            if u > self.output_high:
-                u = self.output_high
-                saturated = 1
-            elif u < self.output_low:
-                u = self.output_low
-                saturated = -1
-            else:
-                saturated = 0
         self.saturated = saturated
         self.output = u
         return u
