@@ -29,6 +29,18 @@ INT_MIN, INT_MAX = -32768, 32767
 
 
 class _Counter(Block):
+    """What the counters share: PV, CV, the count inputs' memories.
+
+    Parameters
+    ----------
+    preset_value
+        PV, counts (CTD and CTUD: loaded into CV by LD).
+    cv_min, cv_max
+        The counter's range (INT: -32768..32767).
+    name
+        Used in messages.
+    """
+
     __slots__ = ("name", "preset_value", "cv", "cv_min", "cv_max", "ranges", "retained_ranges", "_cu", "_cd")
 
     def __init__(self, preset_value: int, *, cv_min: int = INT_MIN, cv_max: int = INT_MAX, name: str = "") -> None:
@@ -59,17 +71,7 @@ class _Counter(Block):
 
 
 class CTU(_Counter):
-    """Up counter: ``q = ctu.update(cu, r)``.
-
-    Parameters
-    ----------
-    preset_value
-        PV, counts.
-    cv_min, cv_max
-        The counter's range (INT: -32768..32767).
-    name
-        Used in messages.
-    """
+    """Up counter: ``q = ctu.update(cu, r)``; parameters as :class:`_Counter`."""
 
     __slots__ = ("q",)
 
@@ -97,17 +99,7 @@ class CTU(_Counter):
 
 
 class CTD(_Counter):
-    """Down counter: ``q = ctd.update(cd, ld)``.
-
-    Parameters
-    ----------
-    preset_value
-        PV, counts (loaded into CV by LD).
-    cv_min, cv_max
-        The counter's range (INT: -32768..32767).
-    name
-        Used in messages.
-    """
+    """Down counter: ``q = ctd.update(cd, ld)``; parameters as :class:`_Counter`."""
 
     __slots__ = ("q",)
 
@@ -135,22 +127,18 @@ class CTD(_Counter):
 
 
 class CTUD(_Counter):
-    """Up-down counter: ``qu = ctud.update(cu, cd, r, ld)``.
+    """Up-down counter: ``qu = ctud.update(cu, cd, r, ld)``; parameters as :class:`_Counter`."""
 
-    Parameters
-    ----------
-    preset_value
-        PV, counts.
-    cv_min, cv_max
-        The counter's range (INT: -32768..32767).
-    name
-        Used in messages.
-    """
+    __slots__ = ("_qu",)
 
-    __slots__ = ()
+    def __init__(self, preset_value: int, **kwargs) -> None:
+        super().__init__(preset_value, **kwargs)
+        self._qu = self.cv >= self.preset_value
 
     def update(self, cu: bool, cd: bool, r: bool = False, ld: bool = False) -> bool:
         """One scan with inputs CU, CD, R, LD; returns QU (CV >= PV); QD (CV <= 0) is :attr:`qd`."""
+        if cu is self._cu and cd is self._cd and not (r or ld):  # no input changed: nothing to count
+            return self._qu
         if cu:
             if self._cu:
                 up = False
@@ -174,12 +162,16 @@ class CTUD(_Counter):
                 self.cv += 1
         elif down and self.cv > self.cv_min:
             self.cv -= 1
-        return self.cv >= self.preset_value
+        self._qu = qu = self.cv >= self.preset_value
+        return qu
+
+    def _outputs(self) -> None:
+        self._qu = self.cv >= self.preset_value
 
     @property
     def qu(self) -> bool:
         """QU: CV >= PV."""
-        return self.cv >= self.preset_value
+        return self._qu
 
     @property
     def qd(self) -> bool:
