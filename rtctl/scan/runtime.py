@@ -53,12 +53,21 @@ def new_image(profile: Profile) -> ProcessImage:
 
 def build_executor(profile: Profile, program: Program, transport: Transport, *, simulated: bool,
                    duration_s: float | None = None, realtime: bool = True,
-                   housekeepers: Sequence = (), warn=None) -> Executor:
+                   housekeepers: Sequence = (), warn=None, clock=None,
+                   input_stage: InputStage | None = None) -> Executor:
+    """The executor of ``profile``'s scan around ``program`` and ``transport``.
+
+    ``clock`` and ``input_stage`` replace the default ones (a new
+    :class:`SimulatedClock` or :class:`MonotonicClock`; the profile's input
+    scaling): :mod:`rtctl.testing` steps the run with its own clock and forces
+    inputs in its own stage.
+    """
     scan = profile.scan
-    clock = SimulatedClock() if simulated else MonotonicClock(int(scan.realtime.spin * 1e9))
+    if clock is None:
+        clock = SimulatedClock() if simulated else MonotonicClock(int(scan.realtime.spin * 1e9))
     return Executor(
         period_s=scan.period, clock=clock, transport=transport, program=program,
-        image=new_image(profile), input_stage=InputStage(profile.io.inputs),
+        image=new_image(profile), input_stage=input_stage or InputStage(profile.io.inputs),
         output_stage=OutputStage(profile.io.outputs), watchdog=scan.watchdog,
         fault_policy=profile.io.fault, realtime=scan.realtime if (realtime and not simulated) else None,
         housekeepers=housekeepers, duration_s=duration_s, freeze_gc=simulated and scan.realtime.gc != "normal",

@@ -43,8 +43,11 @@ class SimulationResult:
         return float(self.t[-1] - self.t[0]) if len(self.t) > 1 else 0.0
 
 
-class _Recorder:
-    """Housekeeper that appends every cycle's values to flat arrays (no per-cycle allocation of containers)."""
+class Recorder:
+    """Housekeeper that appends every cycle's values to flat arrays (no per-cycle allocation of containers).
+
+    Used by :func:`simulate` and by :mod:`rtctl.testing` (whose sessions read the run so far).
+    """
 
     def __init__(self, transport: SimTransport) -> None:
         self.transport = transport
@@ -75,6 +78,24 @@ class _Recorder:
         matrix = np.frombuffer(data, dtype=float).reshape(len(self.t), len(names)) if names else None
         return {name: matrix[:, i].copy() for i, name in enumerate(names)} if names else {}
 
+    def result(self, executor, program: Program, controller: str, profile: Profile) -> SimulationResult:
+        """Every cycle recorded so far as a :class:`SimulationResult` (copies: the recorder may go on)."""
+        image = executor.image
+        return SimulationResult(
+            t=np.frombuffer(self.t, dtype=float).copy(),
+            inputs=self.columns(self.inputs, image.input_names),
+            outputs=self.columns(self.outputs, image.output_names),
+            applied=self.columns(self.applied, image.output_names),
+            states=self.columns(self.states, self.transport.model.state_names),
+            trace=self.columns(self.trace, program.trace_names),
+            compute=np.frombuffer(self.compute, dtype=float).copy(),
+            fault=executor.fault_reason if executor.state is State.FAULT else None,
+            stats=executor.stats.summary(),
+            program=program,
+            controller=controller,
+            profile=profile,
+        )
+
 
 def simulate(profile: Profile, controller: str | None = None, duration: float = 10.0,
              initial: dict[str, float] | None = None, disturbances: Sequence[Disturbance] | None = None,
@@ -100,24 +121,10 @@ def simulate(profile: Profile, controller: str | None = None, duration: float = 
     transport = SimTransport(profile, initial=initial, disturbances=tuple(disturbances or ()), seed=seed,
                              link=link)
     program = program or build_program(profile, controller)
-    recorder = _Recorder(transport)
+    recorder = Recorder(transport)
     executor = build_executor(profile, program, transport, simulated=True, duration_s=duration,
                               housekeepers=((recorder,) if record else ()) + tuple(housekeepers))
     transport.use_clock(executor.clock)
     with transport:
         executor.run()
-    image = executor.image
-    return SimulationResult(
-        t=np.frombuffer(recorder.t, dtype=float).copy(),
-        inputs=recorder.columns(recorder.inputs, image.input_names),
-        outputs=recorder.columns(recorder.outputs, image.output_names),
-        applied=recorder.columns(recorder.applied, image.output_names),
-        states=recorder.columns(recorder.states, transport.model.state_names),
-        trace=recorder.columns(recorder.trace, program.trace_names),
-        compute=np.frombuffer(recorder.compute, dtype=float).copy(),
-        fault=executor.fault_reason if executor.state is State.FAULT else None,
-        stats=executor.stats.summary(),
-        program=program,
-        controller=controller or profile.controller,
-        profile=profile,
-    )
+    return recorder.result(executor, program, controller or profile.controller, profile)
