@@ -29,6 +29,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "report": ("rtctl.commands.report", "figures and tables from a data log"),
     "doctor": ("rtctl.commands.doctor", "can this machine hold a profile's scan period?"),
     "campaign": ("rtctl.commands.campaign", "robustness campaigns and parameter sweeps on Dask (results in Parquet)"),
+    "schema": ("rtctl.commands.schema", "print the JSON Schema of the profile format (editor completion and checks)"),
 }
 
 
