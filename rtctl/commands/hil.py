@@ -53,10 +53,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     test.add_argument("--cpu", type=int, default=None, help="pin the emulator and the runtime to this one CPU")
     test.add_argument("--json", metavar="FILE", help="also write the report as JSON")
     test.add_argument("--tolerance", type=float, default=None,
-                      help="allowed HIL - sim difference of the pendulum-angle RMS, rad (default: see docs)")
+                      help="allowed HIL - sim difference of the pendulum-angle RMS, rad, or of the settling time, s, for a settle: profile (default: see docs)")
 
 
 def main(args: argparse.Namespace) -> int:
+    from rtctl.plant import require
+    from rtctl.profile.loader import load_profile
+
+    require(load_profile(args.profile), f"rtctl hil {args.hil_command}")
     if args.hil_command == "serve":
         return serve(args)
     from rtctl_hil.closed_loop import format_report, run_test
