@@ -29,8 +29,16 @@ def validator():
     return jsonschema.Draft202012Validator(document)
 
 
+def deepest(error):
+    """The innermost reason of an ``anyOf`` failure (what an editor underlines): the longest path."""
+    if not error.context:
+        return error
+    return max((deepest(e) for e in error.context), key=lambda e: len(e.absolute_path))
+
+
 def errors(validator, data) -> list[tuple[list, str]]:
-    return [(list(e.absolute_path), e.message) for e in validator.iter_errors(data)]
+    found = [deepest(e) for e in validator.iter_errors(data)]
+    return [(list(e.absolute_path), e.message) for e in found]
 
 
 @pytest.mark.parametrize("name", SEEDS)
