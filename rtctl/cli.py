@@ -29,6 +29,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "report": ("rtctl.commands.report", "figures and tables from a data log"),
     "doctor": ("rtctl.commands.doctor", "can this machine hold a profile's scan period?"),
     "campaign": ("rtctl.commands.campaign", "robustness campaigns and parameter sweeps on Dask (results in Parquet)"),
+    "new": ("rtctl.commands.new", "write a folder for your own machine: profile, program, plant, tests, campaign"),
     "schema": ("rtctl.commands.schema", "print the JSON Schema of the profile format (editor completion and checks)"),
 }
 
