@@ -44,7 +44,6 @@ as deterministic as ``rtctl run --fast``.
 from __future__ import annotations
 
 import contextlib
-import math
 import os
 import selectors
 import signal
@@ -63,13 +62,11 @@ from rtctl.scan.clock import SimulatedClock
 from rtctl.scan.lifecycle import State
 from rtctl.scan.runtime import build_executor, build_program
 from rtctl.scan.session import Recorder, SimulationResult
-from rtctl.transports.base import Status, Transport
+from rtctl.transports.fault_injection import FAULT_KINDS, FaultInjector
 from rtctl.transports.sim import LinkImpairment, SimTransport
 
 __all__ = ["Session", "SessionEnded", "emulator", "session"]
 
-#: what :meth:`Session.link_fault` injects: a Status a failing link returns, or ``"nan"``
-FAULT_KINDS = ("timeout", "crc_error", "stale", "disconnected", "not_open", "device_exception", "nan")
 #: prefixes of a value's name, in the order a bare name is looked up
 SOURCES = ("input", "output", "trace", "state", "applied")
 
@@ -126,77 +123,6 @@ class _ForcingInputStage(InputStage):
             self.forced = [entry for entry in self.forced if entry[2] != 0]
 
 
-class _FaultyLink(Transport):
-    """A transport that passes every exchange to ``inner`` except the ones it is told to fail.
-
-    A failed read still samples the plant (time passes on it) but delivers
-    nothing; a failed write does not reach the plant (it keeps the last command).
-    """
-
-    def __init__(self, inner: Transport) -> None:
-        super().__init__(inner.input_names, inner.output_names)
-        self.inner = inner
-        self.name = inner.name
-        self._scratch = [0.0] * len(inner.input_names)
-        #: [kind, scans left (-1: until restored), channel indices] for reads and for writes
-        self.read_fault: list | None = None
-        self.write_fault: list | None = None
-
-    def _open(self) -> None:
-        self.inner.open()
-
-    def _close(self) -> None:
-        self.inner.close()
-
-    def _read(self, t: float, raw_inputs: list[float]) -> Status:
-        scratch = self._scratch
-        status = self.inner.read(t, scratch)
-        fault = self._take(self.read_fault)
-        if fault is None or status:
-            if not status:
-                raw_inputs[:] = scratch
-            return status
-        if fault[0] == "nan":
-            raw_inputs[:] = scratch
-            for index in fault[2]:
-                raw_inputs[index] = math.nan
-            return Status.OK
-        return Status[fault[0].upper()]
-
-    def _write(self, t: float, raw_outputs: Sequence[float]) -> Status:
-        fault = self._take(self.write_fault)
-        if fault is None:
-            return self.inner.write(t, raw_outputs)
-        return Status[fault[0].upper()]
-
-    @staticmethod
-    def _take(fault: list | None) -> list | None:
-        if fault is None or fault[1] == 0:
-            return None
-        if fault[1] > 0:
-            fault[1] -= 1
-        return fault
-
-    def reconnect(self) -> bool:
-        """Fails while an injected lost link lasts; then the inner transport reconnects."""
-        for fault in (self.read_fault, self.write_fault):
-            if fault is not None and fault[1] != 0 and fault[0] in ("disconnected", "not_open"):
-                return False
-        return self.inner.reconnect()
-
-    def start_exchange(self) -> None:
-        self.inner.start_exchange()
-
-    def exchange_time(self) -> float:
-        return self.inner.exchange_time()
-
-    def describe(self) -> str:
-        return self.inner.describe()
-
-    def detail(self) -> str:
-        return self.inner.detail()
-
-
 class Session:
     """A profile's runtime, paused at a cycle boundary between calls (built by :func:`session`).
 
@@ -223,7 +149,7 @@ class Session:
                                         seed=seed, link=link)
         self.plant = self._plant_link.model
         self.program = build_program(profile, controller)
-        self._link = _FaultyLink(self._plant_link)
+        self._link = FaultInjector(self._plant_link)
         self._stage = _ForcingInputStage(profile.io.inputs)
         self._clock = _SteppedClock()
         self._recorder = Recorder(self._plant_link)
@@ -430,15 +356,11 @@ class Session:
         indices = (tuple(range(len(image.input_names))) if channels is None
                    else tuple(self._input_index(c, "link_fault") for c in channels))
         left = -1 if scans is None else scans
-        if on in ("read", "both"):
-            self._link.read_fault = [kind, left, indices]
-        if on in ("write", "both"):
-            self._link.write_fault = [kind, left, indices]
+        self._link.fail(kind, left, on, indices)
 
     def restore_link(self) -> None:
         """End every injected link fault; a lost link reconnects at the executor's next attempt."""
-        self._link.read_fault = None
-        self._link.write_fault = None
+        self._link.restore()
 
     def parameters(self) -> dict[str, float]:
         """The program's online parameters, SI."""

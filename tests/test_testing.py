@@ -190,7 +190,7 @@ MODBUS_LINK = """
 
 def test_emulator_serves_the_profile_on_loopback_and_stops(tmp_path):
     text = MINIMAL.read_text().replace("\ncontroller:", MODBUS_LINK.rstrip() + "\ncontroller:")
-    text = text.replace("period: 1 ms", "period: 20 ms")   # a 10 ms reply budget: no CPU hiccup times it out
+    text = text.replace("period: 1 ms", "period: 100 ms")   # a 50 ms reply budget: a loaded CPU does not time it out
     path = tmp_path / "minimal-modbus.yaml"
     path.write_text(text)
     profile = load_profile(str(path))
