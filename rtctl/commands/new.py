@@ -32,7 +32,7 @@ NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_-]{0,63}$")
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("name", help="the machine's name: the folder, the profile's name (letters, digits, - and _)")
     parser.add_argument("--template", choices=tuple(TEMPLATES), default="tank-level",
-                        help="; ".join(f"{k}: {v}" for k, v in TEMPLATES.items()))
+                        help="default tank-level; " + "; ".join(f"{k}: {v}" for k, v in TEMPLATES.items()))
     parser.add_argument("--dir", default=".", metavar="D", help="where the folder NAME is made (default: here)")
 
 
