@@ -3,7 +3,7 @@
 # The motor is your own PlantModel in plant.py; put your motor's datasheet figures in plant.params.
 name: __NAME__
 description: DC motor speed held by a PID block on the drive voltage (PlantModel in plant.py)
-scan: {period: 5 ms, watchdog: {sensitivity: 10, hard_limit: 250 ms}}
+scan: {period: 10 ms, watchdog: {sensitivity: 10, hard_limit: 250 ms}}
 plant:
   model: ./plant.py:DcMotor
   params:
@@ -43,5 +43,3 @@ controllers:
       stall_delay: 1 s
       overspeed: 2500 rpm
 settle: {signal: input:speed, setpoint: 1000 rpm, band: 2 %, settling_time: 1 s, overshoot: 10 %}
-web:
-  signals: [input:speed, output:voltage, trace:setpoint]

@@ -46,5 +46,3 @@ controllers:
       alarm_delay: 2 s
       trip_level: 1.15 m
 settle: {signal: input:level, setpoint: 0.5 m, band: 2 %, settling_time: 8 s, overshoot: 10 %}
-web:
-  signals: [input:level, output:pump, trace:setpoint, trace:high_alarm]
