@@ -16,10 +16,10 @@ import timeit
 
 import numpy as np
 
-from rtctl.plant.model import rk4_step
+from rtctl.machines.cp1h_cart.servo_cart_pole import ServoCartPole
 from rtctl.machines.gobilda_cart.motor_cart_pole import MotorCartPole
 from rtctl.machines.quanser_rip.rotary_pendulum import RotaryPendulum
-from rtctl.machines.cp1h_cart.servo_cart_pole import ServoCartPole
+from rtctl.plant.model import rk4_step
 
 
 def _baseline(t, x, u):

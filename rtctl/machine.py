@@ -9,8 +9,9 @@ through this contract, by the name a profile gives it::
     machine: cp1h-cart              # an entry point of the group rtctl.machines
     machine: my_rig.machine:RIG     # or a module:attribute / ./file.py:attribute reference
 
-(:mod:`rtctl.plugins`, kind ``"machine"``).  The target is a :class:`Machine`
-instance, or a :class:`Machine` subclass (built with no arguments).  Every
+(:mod:`rtctl.plugins`, kind ``"machine"``; :func:`rtctl.plugins.machine_of`
+finds a profile's).  The target is a :class:`Machine` instance, or a
+:class:`Machine` subclass (built with no arguments).  Every
 hook has a default meaning "this machine has none", so a package implements
 only what it has; the three seed machines in :mod:`rtctl.machines` are
 examples of each.
@@ -171,22 +172,3 @@ class Machine:
     def tune(self, profile, controller: str, options: TuneOptions, engine) -> TuningOutcome:
         """Tune ``controller`` of ``profile`` in simulation; ``engine`` runs the trials."""
         raise ConfigError(f"{profile.path}: machine {self.name!r} has no tuning procedure")
-
-
-def machine_of(profile) -> Machine | None:
-    """The :class:`Machine` ``profile`` names (``machine:``), or ``None`` for a profile that names none."""
-    if not profile.machine:
-        return None
-    from rtctl import plugins
-
-    target = plugins.resolve("machine", profile.machine, profile.path)
-    return target() if isinstance(target, type) else target
-
-
-def require_machine(profile, what: str) -> Machine:
-    """The profile's machine, or a ConfigError saying ``what`` needs one."""
-    machine = machine_of(profile)
-    if machine is None:
-        raise ConfigError(f"{profile.path}: profile {profile.name!r} names no machine (the 'machine:' key), "
-                          f"which {what} needs")
-    return machine

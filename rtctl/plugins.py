@@ -331,3 +331,22 @@ def _described(value: Any) -> str:
     if callable(value):
         return f"function {getattr(value, '__module__', '?')}.{getattr(value, '__qualname__', '?')}"
     return f"a {type(value).__name__}"
+
+
+# -- a profile's machine ---------------------------------------------------------------------
+
+def machine_of(profile: Any) -> Any:
+    """The :class:`~rtctl.machine.Machine` ``profile`` names (``machine:``), or ``None`` when it names none."""
+    if not profile.machine:
+        return None
+    target = resolve("machine", profile.machine, profile.path)
+    return target() if isinstance(target, type) else target
+
+
+def require_machine(profile: Any, what: str) -> Any:
+    """The profile's machine, or a ConfigError saying ``what`` needs one."""
+    machine = machine_of(profile)
+    if machine is None:
+        raise ConfigError(f"{profile.path}: profile {profile.name!r} names no machine (the 'machine:' key), "
+                          f"which {what} needs")
+    return machine

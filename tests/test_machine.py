@@ -12,7 +12,7 @@ from rtctl.campaign import metrics
 from rtctl.campaign.spec import load_campaign
 from rtctl.campaign.trials import setup_of
 from rtctl.cli import main
-from rtctl.machine import machine_of
+from rtctl.plugins import machine_of
 from rtctl.profile.loader import load_profile
 
 MINIMAL = Path(__file__).parent / "data" / "minimal.yaml"

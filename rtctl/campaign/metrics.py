@@ -45,7 +45,6 @@ from typing import Any
 import numpy as np
 
 from rtctl import plugins
-from rtctl.machine import machine_of
 
 
 def analogue_outputs(profile) -> list:
@@ -71,7 +70,7 @@ def columns(setup) -> dict[str, str]:
         out[f"peak.{channel.name}"] = "float"
         out[f"saturated.{channel.name}"] = "float"
     out.update({"overruns": "float", "missed_slots": "float", "io_bad_cycles": "float"})
-    machine = machine_of(profile)
+    machine = plugins.machine_of(profile)
     if machine is not None:
         out.update(machine.metric_columns(profile))
     return out
@@ -143,7 +142,7 @@ def trial_metrics(result, setup, controller: str) -> dict[str, Any]:
     stats = result.stats
     row.update(overruns=float(stats["overruns"]), missed_slots=float(stats["missed_slots"]),
                io_bad_cycles=float(stats["io_bad_cycles"]))
-    machine = machine_of(profile)
+    machine = plugins.machine_of(profile)
     if len(t) > 1 and machine is not None:
         row.update(machine.trial_metrics(result, setup, controller))
     return row

@@ -136,9 +136,7 @@ class Campaign:
     @property
     def machine(self):
         """The profile's :class:`~rtctl.machine.Machine`, or None."""
-        from rtctl.machine import machine_of
-
-        return machine_of(self.profile)
+        return plugins.machine_of(self.profile)
 
     @property
     def disturbances(self) -> tuple[Disturbance, ...]:
@@ -202,9 +200,7 @@ def load_campaign(path: str, overrides: dict[str, Any] | None = None) -> Campaig
 
 
 def _check_experiment(profile: Profile, experiment: str, converter: _Converter) -> None:
-    from rtctl.machine import machine_of
-
-    machine = machine_of(profile)
+    machine = plugins.machine_of(profile)
     names = list(machine.experiments) if machine is not None else []
     if experiment in names and machine.scenario(experiment, 1.0) is None:
         names = []

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from rtctl.machine import require_machine
+from rtctl.plugins import require_machine
 from rtctl.profile.loader import load_profile
 
 

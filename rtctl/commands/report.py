@@ -98,7 +98,7 @@ def experiment_table(data, info) -> str | None:
     experiment, profile_name = info.get("experiment"), info.get("profile")
     if not isinstance(experiment, str) or not isinstance(profile_name, str) or not experiment or not profile_name:
         return None
-    from rtctl.machine import machine_of
+    from rtctl.plugins import machine_of
     from rtctl.profile.loader import load_profile
 
     try:

@@ -13,8 +13,9 @@ import sys
 
 from rtctl.commands.arguments import check_writable, seconds
 from rtctl.errors import ConfigError
-from rtctl.machine import SimOptions, require_machine
 from rtctl.log.progress import Progress
+from rtctl.machine import SimOptions
+from rtctl.plugins import require_machine
 from rtctl.profile.loader import load_profile, read_override
 
 

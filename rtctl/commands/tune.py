@@ -21,7 +21,8 @@ import yaml
 from rtctl.commands.arguments import seconds
 from rtctl.errors import ConfigError
 from rtctl.log.progress import Progress
-from rtctl.machine import TuneOptions, TuningOutcome, require_machine
+from rtctl.machine import TuneOptions, TuningOutcome
+from rtctl.plugins import require_machine
 from rtctl.profile.loader import load_profile
 
 

@@ -16,8 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from rtctl.synthesis.checks import check_problem, check_riccati, describe_weights
 from rtctl.errors import DesignError
+from rtctl.synthesis.checks import check_problem, check_riccati, describe_weights
 
 
 @dataclass(frozen=True)

@@ -4,12 +4,12 @@ import numpy as np
 import pytest
 
 from rtctl.control import folqr
-from rtctl.synthesis.checks import riccati_residual
-from rtctl.synthesis.lqr import lqr
 from rtctl.errors import ConfigError
 from rtctl.image import ProcessImage
 from rtctl.profile.loader import load_profile
 from rtctl.scan.session import simulate
+from rtctl.synthesis.checks import riccati_residual
+from rtctl.synthesis.lqr import lqr
 
 
 @pytest.fixture(scope="module")

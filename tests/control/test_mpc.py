@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 from rtctl.control import mpc
-from rtctl.synthesis.discretise import zero_order_hold
 from rtctl.errors import ConfigError
 from rtctl.machines.gobilda_cart.motor_cart_pole import MotorCartPole
 from rtctl.profile.loader import load_profile
 from rtctl.profile.schema import OvervoltageAllowance
 from rtctl.scan.session import simulate
+from rtctl.synthesis.discretise import zero_order_hold
 
 FROM_REST = {"cart_position": 0.0, "pendulum_angle": 0.0, "cart_velocity": 0.0, "pendulum_rate": 0.0}
 RULE = OvervoltageAllowance(continuous=12.0, peak=36.0, allowance=1.5, recovery=1.5)

@@ -7,9 +7,9 @@ import math
 import pytest
 
 from rtctl.errors import ConfigError
-from rtctl.plant.disturbances import DisturbanceSet
-from rtctl.machines.quanser_rip.rotary_pendulum import RotaryPendulum
 from rtctl.machines.cp1h_cart.servo_cart_pole import ServoCartPole
+from rtctl.machines.quanser_rip.rotary_pendulum import RotaryPendulum
+from rtctl.plant.disturbances import DisturbanceSet
 from rtctl.profile.schema import Disturbance
 
 PERIOD = 1e-3

@@ -7,10 +7,10 @@ import types
 
 import pytest
 
-from rtctl.plant.model import rk4_step
+from rtctl.machines.cp1h_cart.servo_cart_pole import ServoCartPole
 from rtctl.machines.gobilda_cart.motor_cart_pole import MotorCartPole
 from rtctl.machines.quanser_rip.rotary_pendulum import RotaryPendulum
-from rtctl.machines.cp1h_cart.servo_cart_pole import ServoCartPole
+from rtctl.plant.model import rk4_step
 
 STEP = 1e-3
 DURATION = 10.0

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rtctl.synthesis.lqr import closed_loop_poles, controllability_rank
-from rtctl.synthesis.linearise import jacobian
+from rtctl.machines.cp1h_cart.servo_cart_pole import ServoCartPole
 from rtctl.machines.gobilda_cart.motor_cart_pole import MotorCartPole
 from rtctl.machines.quanser_rip.rotary_pendulum import RotaryPendulum
-from rtctl.machines.cp1h_cart.servo_cart_pole import ServoCartPole
+from rtctl.synthesis.linearise import jacobian
+from rtctl.synthesis.lqr import closed_loop_poles, controllability_rank
 
 UPRIGHT = [0.0, 0.0, 0.0, 0.0]
 

@@ -8,10 +8,10 @@ import math
 import pytest
 
 from rtctl.errors import ConfigError
-from rtctl.plant.model import integrate, rk4_step
+from rtctl.machines.cp1h_cart.servo_cart_pole import ServoCartPole
 from rtctl.machines.gobilda_cart.motor_cart_pole import MotorCartPole
 from rtctl.machines.quanser_rip.rotary_pendulum import RotaryPendulum
-from rtctl.machines.cp1h_cart.servo_cart_pole import ServoCartPole
+from rtctl.plant.model import integrate, rk4_step
 
 MODELS = (ServoCartPole, MotorCartPole, RotaryPendulum)
 

@@ -12,8 +12,8 @@ import pytest
 import yaml
 
 from rtctl import plugins
-from rtctl.synthesis.lqr import lqr
 from rtctl.profile.loader import load_profile
+from rtctl.synthesis.lqr import lqr
 
 PROFILES = Path(__file__).resolve().parents[2] / "firmware_profiles"
 MACHINES = {"cp1h-cart": "servo-cart-pole", "quanser-rip": "rotary-pendulum", "gobilda-cart": "motor-cart-pole"}

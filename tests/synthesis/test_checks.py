@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from rtctl.synthesis import checks
-from rtctl.machines.cp1h_cart import design_model as seed000
-from rtctl.synthesis.lqr import dlqr, lqr
 from rtctl.errors import ConfigError, DesignError
+from rtctl.machines.cp1h_cart import design_model as seed000
 from rtctl.profile.loader import load_profile
+from rtctl.synthesis import checks
+from rtctl.synthesis.lqr import dlqr, lqr
 
 # a controllable cart-pole-like system
 A = np.array([[0.0, 1.0, 0.0, 0.0], [0.0, -1.0, -3.0, 0.0], [0.0, 0.0, 0.0, 1.0], [0.0, 2.0, 40.0, 0.0]])

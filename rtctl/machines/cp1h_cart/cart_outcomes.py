@@ -33,8 +33,8 @@ import numpy as np
 
 from rtctl.control.program import Program
 from rtctl.control.zoning import INVERTED
-from rtctl.machine import ExperimentResult, SimOptions
 from rtctl.image import ProcessImage
+from rtctl.machine import ExperimentResult, SimOptions
 from rtctl.profile.schema import Profile
 from rtctl.scan.runtime import build_program
 from rtctl.scan.session import SimulationResult, simulate

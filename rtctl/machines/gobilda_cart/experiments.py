@@ -15,8 +15,8 @@ import math
 
 import numpy as np
 
-from rtctl.machines.gobilda_cart import performance as metrics
 from rtctl.machine import ExperimentResult, SimOptions
+from rtctl.machines.gobilda_cart import performance as metrics
 
 EXPERIMENTS = {
     "table-ii": "Table II: 25 s from rest to r_x = 0.5 m; settling, rise, OS, e_ss, power, COT, compute time",

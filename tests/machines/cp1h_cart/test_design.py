@@ -7,8 +7,8 @@ import pytest
 
 from rtctl.control.pid190 import words_from_gains
 from rtctl.machines.cp1h_cart import design, design_model as seed000
-from rtctl.synthesis.lqr import lqr
 from rtctl.profile.loader import load_profile
+from rtctl.synthesis.lqr import lqr
 
 
 @pytest.fixture(scope="module")

@@ -4,8 +4,8 @@ import math
 
 import pytest
 
-from rtctl.machines.cp1h_cart import experiments as seed000
 from rtctl.machine import SimOptions
+from rtctl.machines.cp1h_cart import experiments as seed000
 from rtctl.profile.loader import load_profile
 
 

@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from rtctl.machines.cp1h_cart import plc_cart, plc_inputs
 from rtctl.control.zoning import INVERTED, PENDULUM
 from rtctl.errors import ConfigError
+from rtctl.machines.cp1h_cart import plc_cart, plc_inputs
 from rtctl.machines.cp1h_cart.cart_outcomes import HANGING, hold_outcome
 from rtctl.profile.loader import load_profile
 from rtctl.scan.runtime import build_program, new_image

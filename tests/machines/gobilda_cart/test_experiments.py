@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from rtctl.machines.gobilda_cart import experiments as seed001, performance as metrics
 from rtctl.machine import SimOptions
+from rtctl.machines.gobilda_cart import experiments as seed001, performance as metrics
 from rtctl.profile.loader import load_profile
 
 T = np.arange(0.0, 30.0, 1e-3)

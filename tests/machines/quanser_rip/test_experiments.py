@@ -3,8 +3,8 @@ import math
 import numpy as np
 import pytest
 
-from rtctl.machines.quanser_rip import experiments as seed002
 from rtctl.machine import SimOptions
+from rtctl.machines.quanser_rip import experiments as seed002
 from rtctl.profile.loader import load_profile
 
 
