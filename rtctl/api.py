@@ -23,7 +23,8 @@ from typing import Any
 from rtctl.control.program import Program
 from rtctl.errors import ConfigError, DesignError, RtctlError, TransportError
 from rtctl.image import ProcessImage
-from rtctl.machine import ExperimentResult, Machine, Scenario, SimOptions, TuneOptions, TuningOutcome
+from rtctl.machine import (ExperimentResult, Machine, ModuleMachine, Scenario, SimOptions, TuneOptions,
+                           TuningOutcome)
 from rtctl.plant.model import PlantModel, integrate, rk4_step
 from rtctl.profile.fields import number, option, quantity
 from rtctl.transports.base import Status, Transport
@@ -36,9 +37,10 @@ API_VERSION = "1.0"
 _LAZY = {"blocks": "rtctl.blocks", "testing": "rtctl.testing", "plugins": "rtctl.plugins"}
 
 __all__ = [
-    "API_VERSION", "ConfigError", "DesignError", "ExperimentResult", "Machine", "PlantModel", "ProcessImage",
-    "Program", "RtctlError", "Scenario", "SimOptions", "Status", "Transport", "TransportError", "TuneOptions",
-    "TuningOutcome", "UNITS", "integrate", "number", "option", "parse_quantity", "quantity", "rk4_step", *_LAZY,
+    "API_VERSION", "ConfigError", "DesignError", "ExperimentResult", "Machine", "ModuleMachine", "PlantModel",
+    "ProcessImage", "Program", "RtctlError", "Scenario", "SimOptions", "Status", "Transport", "TransportError",
+    "TuneOptions", "TuningOutcome", "UNITS", "integrate", "number", "option", "parse_quantity", "quantity",
+    "rk4_step", *_LAZY,
 ]
 
 

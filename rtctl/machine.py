@@ -38,11 +38,14 @@ Hooks
     a tuning procedure (``rtctl tune``) returning a :class:`TuningOutcome`.
 
 Implementations import their heavy modules inside the hooks, so naming a
-machine costs a profile's start-up nothing.
+machine costs a profile's start-up nothing; :class:`ModuleMachine` does that
+for a package whose experiments, design report and campaign metrics are
+modules of their own (the seed machines).
 """
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -172,3 +175,48 @@ class Machine:
     def tune(self, profile, controller: str, options: TuneOptions, engine) -> TuningOutcome:
         """Tune ``controller`` of ``profile`` in simulation; ``engine`` runs the trials."""
         raise ConfigError(f"{profile.path}: machine {self.name!r} has no tuning procedure")
+
+
+class ModuleMachine(Machine):
+    """A machine whose hooks are module-level names of its package's modules, imported on first use.
+
+    Each ``*_module`` is a module name, absolute or relative to the module
+    that defines the subclass (``".experiments"`` beside a package's
+    ``__init__``); ``None``: the machine has none.
+    """
+
+    #: ``EXPERIMENTS`` (name -> one line) and ``run(profile, name, controllers, options)``
+    experiments_module: str | None = None
+    #: ``report(profile)`` and ``format_report(report)``
+    design_module: str | None = None
+    #: ``COLUMNS`` (name -> type) and ``trial_metrics(result, setup, controller)``
+    metrics_module: str | None = None
+
+    def _module(self, name: str | None):
+        return importlib.import_module(name, type(self).__module__) if name else None
+
+    @property
+    def experiments(self) -> Mapping[str, str]:
+        module = self._module(self.experiments_module)
+        return module.EXPERIMENTS if module else {}
+
+    def run(self, profile, name, controllers, options):
+        module = self._module(self.experiments_module)
+        if module is None:
+            return super().run(profile, name, controllers, options)
+        return module.run(profile, name, controllers, options)
+
+    def report(self, profile):
+        module = self._module(self.design_module)
+        return module.report(profile) if module else super().report(profile)
+
+    def format_report(self, report):
+        return self._module(self.design_module).format_report(report)
+
+    def metric_columns(self, profile):
+        module = self._module(self.metrics_module)
+        return dict(module.COLUMNS) if module else {}
+
+    def trial_metrics(self, result, setup, controller):
+        module = self._module(self.metrics_module)
+        return module.trial_metrics(result, setup, controller) if module else {}

@@ -123,6 +123,50 @@ def _perturb(values: dict[str, float], bounds: dict[str, tuple[float, float]], s
     return out
 
 
+@dataclass
+class Descent:
+    """What :func:`descend` found: the best set, its cost, the first cost, the threshold, and the history."""
+
+    best: dict[str, float]
+    best_cost: float
+    initial_cost: float
+    threshold: float | None
+    trials: int
+    history: list[tuple[int, float, float]]
+
+
+def descend(evaluate: Callable[[list[dict[str, float]]], list[float]], start: dict[str, float],
+            perturb: Callable[[dict[str, float], float, random.Random], dict[str, float]], *, max_trials: int,
+            threshold: float | Callable[[float], float] | None = None, seed: int = 0, workers: int = 2,
+            step: float = 0.5, progress: Callable[[int, int, float], None] | None = None) -> Descent:
+    """The seeded random-direction descent (see the module docstring).
+
+    ``evaluate`` costs a batch of parameter sets (on an engine);
+    ``perturb(values, step, rng)`` draws one candidate around ``values``;
+    ``threshold`` stops the search (a cost, or a function of the initial cost).
+    """
+    rng = random.Random(seed)
+    initial = evaluate([dict(start)])[0]
+    limit = threshold(initial) if callable(threshold) else threshold
+    run = Descent(dict(start), initial, initial, limit, 1, [(1, initial, initial)])
+    if progress:
+        progress(1, max_trials, initial)
+    while run.trials < max_trials and not (limit is not None and run.best_cost <= limit):
+        batch = min(workers, max_trials - run.trials)
+        candidates = [perturb(run.best, step, rng) for _ in range(batch)]
+        improved = False
+        for candidate, cost in zip(candidates, evaluate(candidates)):
+            run.trials += 1
+            if cost < run.best_cost:
+                run.best, run.best_cost, improved = candidate, cost, True
+            run.history.append((run.trials, cost, run.best_cost))
+            if progress:
+                progress(run.trials, max_trials, run.best_cost)
+        if not improved:
+            step *= 0.5
+    return run
+
+
 def search(profile_path: str, controller: str, start: dict[str, float], bounds: dict[str, tuple[float, float]],
            references: dict[str, float], *, max_trials: int = 30, threshold: float | None = None, seed: int = 0,
            workers: int = 2, step: float = 0.5, duration: float = 10.0,
@@ -130,31 +174,15 @@ def search(profile_path: str, controller: str, start: dict[str, float], bounds: 
     """Run the search from ``start``; ``engine`` (:class:`~rtctl.campaign.engine.Engine`) runs the trials."""
     from rtctl.campaign.engine import Engine
 
-    rng = random.Random(seed)
     refs = tuple(sorted(references.items()))
-
-    def trial(values):
-        return SearchTrial(profile_path, controller, tuple(sorted(values.items())), refs, duration)
-
     engine = engine or Engine(inline=True)
-    initial = engine.map(trial_cost, [trial(start)])[0]
-    result = SearchResult(controller, dict(start), initial, initial, 1, history=[(1, initial, initial)])
-    if progress:
-        progress(1, max_trials, initial)
-    while result.trials < max_trials and not (threshold is not None and result.best_cost <= threshold):
-        batch = min(workers, max_trials - result.trials)
-        candidates = [_perturb(result.best, bounds, step, rng) for _ in range(batch)]
-        costs = engine.map(trial_cost, [trial(c) for c in candidates])
-        improved = False
-        for candidate, cost in zip(candidates, costs):
-            result.trials += 1
-            if cost < result.best_cost:
-                result.best, result.best_cost, improved = candidate, cost, True
-            result.history.append((result.trials, cost, result.best_cost))
-            if progress:
-                progress(result.trials, max_trials, result.best_cost)
-        if not improved:
-            step *= 0.5
-    if threshold is not None and result.best_cost <= threshold:
-        result.stopped_by = "threshold"
-    return result
+
+    def evaluate(batch):
+        return engine.map(trial_cost, [SearchTrial(profile_path, controller, tuple(sorted(values.items())), refs,
+                                                   duration) for values in batch])
+
+    run = descend(evaluate, start, lambda values, size, rng: _perturb(values, bounds, size, rng),
+                  max_trials=max_trials, threshold=threshold, seed=seed, workers=workers, step=step,
+                  progress=progress)
+    stopped = "threshold" if threshold is not None and run.best_cost <= threshold else "max_trials"
+    return SearchResult(controller, run.best, run.best_cost, run.initial_cost, run.trials, run.history, stopped)

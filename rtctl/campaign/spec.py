@@ -98,7 +98,7 @@ class CampaignSpec:
     seed: int = number(0, minimum=0, doc="seed of the campaign's stream of draws")
     time_limit: float = quantity("s", 300.0, minimum=0.0, exclusive_minimum=True,
                                  doc="wall time after which a trial is stopped and recorded as failed")
-    experiment: str | None = option(None, doc="a scenario of the profile's machine's experiments (quanser-rip: '1'..'5')")
+    experiment: str | None = option(None, doc="a scenario of the profile's machine (quanser-rip: '1'..'5')")
     initial: dict[str, float] = quantity("any", None, doc="fixed initial states over plant.initial")
     disturbances: tuple[Disturbance, ...] = option((), doc="disturbances added to the profile's")
     references: dict[str, float] = quantity("any", None, doc="state or input channel -> reference (a setpoint) for "

@@ -28,7 +28,8 @@ from rtctl.profile.loader import load_profile
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--profile", required=True)
-    parser.add_argument("--controller", required=True, help="controller to tune (quanser-rip: kind lqr, fo-lqr or afo-lqr)")
+    parser.add_argument("--controller", required=True,
+                        help="controller to tune (quanser-rip: kind lqr, fo-lqr or afo-lqr)")
     parser.add_argument("--max-trials", type=int, default=30, help="k_max, trials in all (seed: 30)")
     parser.add_argument("--threshold", type=float,
                         help="stop when J_e,min reaches this (default: 0.01 x the initial cost, as the seed)")

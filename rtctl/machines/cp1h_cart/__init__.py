@@ -19,7 +19,7 @@ campaigns ``campaigns/cp1h-cart-*.yaml`` (:data:`CAMPAIGNS`).
 
 from __future__ import annotations
 
-from rtctl.api import Machine
+from rtctl.api import ModuleMachine
 
 #: the profile of this machine (a name on the profile search path)
 PROFILE = "cp1h-cart"
@@ -27,42 +27,14 @@ PROFILE = "cp1h-cart"
 CAMPAIGNS = ("campaigns/cp1h-cart-mass-length-noise.yaml", "campaigns/cp1h-cart-swing-up.yaml")
 
 
-class Cp1hCart(Machine):
+class Cp1hCart(ModuleMachine):
     """Seed 000 cart-pole, CP1H PLC + R88D-KP servo: PID(190) flows, their design report and experiments."""
 
     name = "cp1h-cart"
     summary = __doc__.splitlines()[0]
-
-    @property
-    def experiments(self):
-        from rtctl.machines.cp1h_cart import experiments
-
-        return experiments.EXPERIMENTS
-
-    def run(self, profile, name, controllers, options):
-        from rtctl.machines.cp1h_cart import experiments
-
-        return experiments.run(profile, name, controllers, options)
-
-    def report(self, profile):
-        from rtctl.machines.cp1h_cart import design
-
-        return design.report(profile)
-
-    def format_report(self, report):
-        from rtctl.machines.cp1h_cart import design
-
-        return design.format_report(report)
-
-    def metric_columns(self, profile):
-        from rtctl.machines.cp1h_cart import campaign_metrics
-
-        return campaign_metrics.COLUMNS
-
-    def trial_metrics(self, result, setup, controller):
-        from rtctl.machines.cp1h_cart import campaign_metrics
-
-        return campaign_metrics.trial_metrics(result, setup, controller)
+    experiments_module = ".experiments"
+    design_module = ".design"
+    metrics_module = ".campaign_metrics"
 
 
 #: the entry point of ``rtctl.machines``

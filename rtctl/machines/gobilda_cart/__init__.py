@@ -17,48 +17,20 @@ The controllers themselves are general (:mod:`rtctl.control.cart_lqr`,
 
 from __future__ import annotations
 
-from rtctl.api import Machine
+from rtctl.api import ModuleMachine
 
 PROFILE = "gobilda-cart"
 CAMPAIGNS = ("campaigns/gobilda-cart-motor-error.yaml",)
 
 
-class GobildaCart(Machine):
+class GobildaCart(ModuleMachine):
     """Seed 001 cart-pole on a goBilda DC motor: Table II of LQR, PD and MPC, and their design."""
 
     name = "gobilda-cart"
     summary = __doc__.splitlines()[0]
-
-    @property
-    def experiments(self):
-        from rtctl.machines.gobilda_cart import experiments
-
-        return experiments.EXPERIMENTS
-
-    def run(self, profile, name, controllers, options):
-        from rtctl.machines.gobilda_cart import experiments
-
-        return experiments.run(profile, name, controllers, options)
-
-    def report(self, profile):
-        from rtctl.machines.gobilda_cart import design
-
-        return design.report(profile)
-
-    def format_report(self, report):
-        from rtctl.machines.gobilda_cart import design
-
-        return design.format_report(report)
-
-    def metric_columns(self, profile):
-        from rtctl.machines.gobilda_cart import campaign_metrics
-
-        return campaign_metrics.COLUMNS
-
-    def trial_metrics(self, result, setup, controller):
-        from rtctl.machines.gobilda_cart import campaign_metrics
-
-        return campaign_metrics.trial_metrics(result, setup, controller)
+    experiments_module = ".experiments"
+    design_module = ".design"
+    metrics_module = ".campaign_metrics"
 
 
 #: the entry point of ``rtctl.machines``

@@ -18,54 +18,26 @@ campaign ``campaigns/quanser-rip-friction-latency.yaml`` (:data:`CAMPAIGNS`).
 
 from __future__ import annotations
 
-from rtctl.api import Machine, Scenario
+from rtctl.api import ModuleMachine, Scenario
 
 PROFILE = "quanser-rip"
 CAMPAIGNS = ("campaigns/quanser-rip-friction-latency.yaml",)
 
 
-class QuanserRip(Machine):
+class QuanserRip(ModuleMachine):
     """Seed 002 rotary inverted pendulum: (A)FO-LQR, experiments 1-5 with their KBMs, the seed's tuning."""
 
     name = "quanser-rip"
     summary = __doc__.splitlines()[0]
-
-    @property
-    def experiments(self):
-        from rtctl.machines.quanser_rip import experiments
-
-        return experiments.EXPERIMENTS
-
-    def run(self, profile, name, controllers, options):
-        from rtctl.machines.quanser_rip import experiments
-
-        return experiments.run(profile, name, controllers, options)
+    experiments_module = ".experiments"
+    design_module = ".design"
+    metrics_module = ".campaign_metrics"
 
     def scenario(self, name, duration):
         from rtctl.machines.quanser_rip import experiments
 
         scene = experiments.scenario(name, duration)
         return Scenario(initial={"pendulum_angle": scene.initial_tilt}, disturbances=tuple(scene.disturbances))
-
-    def report(self, profile):
-        from rtctl.machines.quanser_rip import design
-
-        return design.report(profile)
-
-    def format_report(self, report):
-        from rtctl.machines.quanser_rip import design
-
-        return design.format_report(report)
-
-    def metric_columns(self, profile):
-        from rtctl.machines.quanser_rip import campaign_metrics
-
-        return campaign_metrics.COLUMNS
-
-    def trial_metrics(self, result, setup, controller):
-        from rtctl.machines.quanser_rip import campaign_metrics
-
-        return campaign_metrics.trial_metrics(result, setup, controller)
 
     def tune(self, profile, controller, options, engine):
         from rtctl.machines.quanser_rip import tuning

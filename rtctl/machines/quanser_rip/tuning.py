@@ -32,6 +32,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from rtctl.campaign.engine import Engine
+from rtctl.campaign.search import descend
 
 #: parameter -> (low, high, scale) ; scale "log" or "linear"
 BOUNDS: dict[str, tuple[float, float, str]] = {
@@ -138,35 +139,18 @@ def tune(profile_name: str, controller: str, kind: str, start: dict[str, float],
     (default: in this process).
     """
     names = SEARCHED[kind]
-    rng = random.Random(seed)
-    best = {name: float(start[name]) for name in names}
-
-    def spec(values):
-        return TrialSpec(profile_name, controller, values, duration=duration, error_unit=error_unit)
-
     engine = engine or Engine(inline=True)
-    initial_cost = engine.map(trial_cost, [spec(best)])[0]
-    limit = threshold if threshold is not None else threshold_scale * initial_cost
-    result = TuningResult(controller, dict(best), initial_cost, initial_cost, limit, 1,
-                          history=[(1, initial_cost, initial_cost)])
-    if progress:
-        progress(1, max_trials, initial_cost)
-    while result.trials < max_trials and result.best_cost > limit:
-        batch = min(workers, max_trials - result.trials)
-        candidates = [_perturb(result.best, names, step, rng) for _ in range(batch)]
-        costs = engine.map(trial_cost, [spec(c) for c in candidates])
-        improved = False
-        for candidate, cost in zip(candidates, costs):
-            result.trials += 1
-            if cost < result.best_cost:
-                result.best, result.best_cost, improved = candidate, cost, True
-            result.history.append((result.trials, cost, result.best_cost))
-            if progress:
-                progress(result.trials, max_trials, result.best_cost)
-        if not improved:
-            step *= 0.5
-    result.stopped_by = "threshold" if result.best_cost <= limit else "k_max"
-    return result
+
+    def evaluate(batch):
+        return engine.map(trial_cost, [TrialSpec(profile_name, controller, values, duration=duration,
+                                                 error_unit=error_unit) for values in batch])
+
+    run = descend(evaluate, {name: float(start[name]) for name in names},
+                  lambda values, size, rng: _perturb(values, names, size, rng), max_trials=max_trials,
+                  threshold=threshold if threshold is not None else (lambda initial: threshold_scale * initial),
+                  seed=seed, workers=workers, step=step, progress=progress)
+    return TuningResult(controller, run.best, run.best_cost, run.initial_cost, run.threshold, run.trials,
+                        history=run.history, stopped_by="threshold" if run.best_cost <= run.threshold else "k_max")
 
 
 def tune_profile(profile, controller: str, options, engine: Engine):
