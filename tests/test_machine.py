@@ -98,7 +98,7 @@ def test_a_reference_to_something_not_a_machine_is_one_line_naming_the_profile_l
     assert main(["validate", str(path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1
-    assert f"{path}:3: machine: expected a machine that resolves" in err and "expected a Machine" in err
+    assert f"{path}:3: machine: machine './rig.py:NOT_A_MACHINE': expected a Machine" in err
 
 
 def test_a_profile_naming_no_machine_says_what_needs_one(tmp_path, capsys):

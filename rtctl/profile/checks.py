@@ -4,8 +4,7 @@ The loader runs these after converting every field, so a profile that loads
 has: at least one input and one output channel; scaling ranges that are not
 empty; output limits in order; every ``safe`` value inside its channel's
 limits; reconnect back-off bounds in order; an overvoltage rule whose
-continuous limit is below its peak; HMI ranges in order; ``machine`` naming a machine that
-resolves (:mod:`rtctl.plugins`, kind ``machine``).  Each failure is one
+continuous limit is below its peak; HMI ranges in order.  Each failure is one
 line naming the key path (``error(keypath, expected, found)`` adds the file
 and line).
 """
@@ -36,13 +35,6 @@ def check_profile(profile: Profile, error: ErrorFactory) -> None:
         if disturbance.end is not None and disturbance.end < disturbance.start:
             raise error(("plant", "disturbances", i, "end"), f"a time >= start ({disturbance.start:g} s)",
                         disturbance.end)
-    if profile.machine is not None:
-        from rtctl import plugins
-
-        try:
-            plugins.resolve("machine", profile.machine, profile.path)
-        except plugins.PluginError as exc:
-            raise error(("machine",), "a machine that resolves", f"<{exc}>") from None
     if profile.hmi is not None:
         for i, register in enumerate(profile.hmi.registers):
             if register.minimum is not None and register.maximum is not None and register.minimum > register.maximum:

@@ -467,6 +467,11 @@ def _check_cross_references(profile: Profile, converter: _Converter) -> None:
         if state not in model.state_names:
             raise converter.error(("plant", "initial", state),
                                   f"a state of {model.model} ({', '.join(model.state_names)})", state)
+    if profile.machine is not None:
+        try:
+            plugins.resolve("machine", profile.machine, profile.path)
+        except ConfigError as exc:
+            raise converter.plugin_error(("machine",), exc) from None
 
 
 def _check_watched_signals(profile: Profile, converter: _Converter) -> None:
