@@ -24,7 +24,8 @@ from rtctl.control.program import Program
 from rtctl.errors import ConfigError, DesignError, FieldError, RtctlError, TransportError
 from rtctl.image import ProcessImage
 from rtctl.plant.builder import build as build_plant
-from rtctl.machine import ExperimentResult, Machine, Scenario, SimOptions, TuneOptions, TuningOutcome
+from rtctl.machine import (ExperimentResult, Machine, ModuleMachine, Scenario, SimOptions, TuneOptions,
+                           TuningOutcome)
 from rtctl.plant.model import PlantModel, integrate, rk4_step
 from rtctl.profile.fields import number, option, quantity
 from rtctl.transports.base import Status, Transport
@@ -38,7 +39,8 @@ API_VERSION = "1.0"
 _LAZY = {"blocks": "rtctl.blocks", "testing": "rtctl.testing", "plugins": "rtctl.plugins"}
 
 __all__ = [
-    "API_VERSION", "ConfigError", "DesignError", "ExperimentResult", "FieldError", "Machine", "PlantModel",
+    "API_VERSION", "ConfigError", "DesignError", "ExperimentResult", "FieldError", "Machine", "ModuleMachine",
+    "PlantModel",
     "ProcessImage", "Program", "RtctlError", "Scenario", "SimOptions", "Status", "Transport", "TransportError",
     "TuneOptions", "TuningOutcome", "UNITS", "build_plant", "integrate", "link_params", "number", "option",
     "parse_quantity", "parse_url", "quantity", "rk4_step", *_LAZY,

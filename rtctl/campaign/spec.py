@@ -98,7 +98,7 @@ class CampaignSpec:
     seed: int = number(0, minimum=0, doc="seed of the campaign's stream of draws")
     time_limit: float = quantity("s", 300.0, minimum=0.0, exclusive_minimum=True,
                                  doc="wall time after which a trial is stopped and recorded as failed")
-    experiment: str | None = option(None, doc="a scenario of the profile's machine's experiments (quanser-rip: '1'..'5')")
+    experiment: str | None = option(None, doc="a scenario of the profile's machine (quanser-rip: '1'..'5')")
     initial: dict[str, float] = quantity("any", None, doc="fixed initial states over plant.initial")
     disturbances: tuple[Disturbance, ...] = option((), doc="disturbances added to the profile's")
     references: dict[str, float] = quantity("any", None, doc="state or input channel -> reference (a setpoint) for "
@@ -136,9 +136,7 @@ class Campaign:
     @property
     def machine(self):
         """The profile's :class:`~rtctl.machine.Machine`, or None."""
-        from rtctl.machine import machine_of
-
-        return machine_of(self.profile)
+        return plugins.machine_of(self.profile)
 
     @property
     def disturbances(self) -> tuple[Disturbance, ...]:
@@ -202,9 +200,7 @@ def load_campaign(path: str, overrides: dict[str, Any] | None = None) -> Campaig
 
 
 def _check_experiment(profile: Profile, experiment: str, converter: _Converter) -> None:
-    from rtctl.machine import machine_of
-
-    machine = machine_of(profile)
+    machine = plugins.machine_of(profile)
     names = list(machine.experiments) if machine is not None else []
     if experiment in names and machine.scenario(experiment, 1.0) is None:
         names = []

@@ -6,8 +6,7 @@ at least one input and one output channel; scaling ranges that are not
 empty; output limits in order; every ``safe`` value inside its channel's
 limits; reconnect back-off bounds in order; an overvoltage rule whose
 continuous limit is below its peak; HMI ranges in order; retained names
-once each; ``machine`` naming a machine that resolves (:mod:`rtctl.plugins`, kind ``machine``);
-``settle`` naming its channels.  Each failure is one
+once each; ``settle`` naming its channels.  Each failure is one
 line naming the key path (``error(keypath, expected, found)`` adds the file
 and line).
 """
@@ -75,13 +74,6 @@ def check_profile(profile: Profile, error: ErrorFactory) -> None:
         if disturbance.end is not None and disturbance.end < disturbance.start:
             raise error(("plant", "disturbances", i, "end"), f"a time >= start ({disturbance.start:g} s)",
                         disturbance.end)
-    if profile.machine is not None:
-        from rtctl import plugins
-
-        try:
-            plugins.resolve("machine", profile.machine, profile.path)
-        except plugins.PluginError as exc:
-            raise error(("machine",), "a machine that resolves", f"<{exc}>") from None
     if profile.hmi is not None:
         for i, register in enumerate(profile.hmi.registers):
             if register.minimum is not None and register.maximum is not None and register.minimum > register.maximum:

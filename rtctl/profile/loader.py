@@ -480,6 +480,11 @@ def _check_cross_references(profile: Profile, converter: _Converter) -> None:
             plugins.resolve("transport", scheme, profile.path)  # a user's: imported and checked now
     except ConfigError as exc:
         raise converter.plugin_error(("io", "backend"), exc) from None
+    if profile.machine is not None:
+        try:
+            plugins.resolve("machine", profile.machine, profile.path)
+        except ConfigError as exc:
+            raise converter.plugin_error(("machine",), exc) from None
 
 
 def _check_watched_signals(profile: Profile, converter: _Converter) -> None:
