@@ -45,6 +45,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from rtctl import plugins
 from rtctl.plant import build
 from rtctl.errors import ConfigError
 from rtctl.profile.fields import number, option, quantity

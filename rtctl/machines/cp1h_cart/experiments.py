@@ -37,6 +37,7 @@ import numpy as np
 from rtctl.campaign.engine import run_trials
 from rtctl.campaign.runner import simulate_run
 from rtctl.blocks.zoning import INVERTED
+from rtctl.machine import ExperimentResult, SimOptions
 from rtctl.machines.cp1h_cart import cart_outcomes
 from rtctl.machines.cp1h_cart.cart_outcomes import GEARS, with_noise as _with_noise, with_plant as _with_plant
 from rtctl.machines.cp1h_cart.plc_flow import with_region_gains
