@@ -89,3 +89,16 @@ def test_a_drive_too_slow_for_set_up_is_one_line_naming_the_late_replies(link):
     assert len(error) == 1 and "Traceback" not in loop.run_stderr, loop.run_stderr
     assert "no valid answer to " in error[0] and "crc_error" not in error[0], error[0]
     assert "late repl" in error[0] and "ms after its timeout" in error[0], error[0]
+
+
+@pytest.mark.parametrize("link", LINKS)
+def test_a_drive_that_stops_answering_before_the_stop_is_a_named_warning_and_exit_4(link):
+    # silent from 0.7 s of a 1 s run: fewer bad cycles than the 50 of a fault, so the run stops normally
+    loop = run_closed_loop("cp1h-cart", link, 1.0, FaultPlan(silent_at=0.7))
+    assert loop.returncode == 4, loop.run_stdout[-2000:] + loop.run_stderr[-2000:]
+    assert loop.stats["state"] == "stopped" and loop.stats["disable"]["confirmed"] is False, loop.stats
+    warnings = [w for w in loop.stats["warnings"] if w.startswith("disable not confirmed: ")]
+    assert len(warnings) == 1 and "NOT confirmed by the drive within 1 s" in warnings[0], loop.stats["warnings"]
+    last = _last_line(loop.run_stdout)
+    assert last.startswith("disable: ") and "NOT confirmed" in last, last
+    assert "still enabled after the run" in loop.run_stderr, loop.run_stderr
