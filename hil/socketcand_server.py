@@ -7,6 +7,7 @@ This server implements the part that client uses, in raw mode::
     server: < hi >                 client: < open can0 >
     server: < ok >                 client: < rawmode >
     server: < ok >
+    client: < echo >                                    server: < echo >   (liveness, as socketcand)
     client: < send 201 4 f 0 10 27 >                  (id hex, dlc, bytes hex)
     server: < frame 181 1700000000.000123 2700E8030000 >   (id, s.us, data hex)
 
@@ -75,8 +76,9 @@ class _Session:
     """One connected client: handshake, then its frames onto the bus and the bus's frames back."""
 
     def __init__(self, connection: socket.socket, bus_name: str, channel: str, on_close: Callable,
-                 service: Callable[[], None]) -> None:
+                 service: Callable[[], None], frame_with_ok: bool = False) -> None:
         self.connection = connection
+        self.frame_with_ok = frame_with_ok
         self.bus_name = bus_name
         self.channel = channel
         self.on_close = on_close
@@ -85,8 +87,9 @@ class _Session:
         self.closed = False
         self.frames_in = 0
         self.frames_out = 0
-        #: frames go to the client only after its first send, so none can run into the
-        #: handshake's "< ok >" (python-can compares that reply byte for byte)
+        #: frames go to the client only after its first send, so none runs into the handshake's
+        #: "< ok >" (python-can's client compares that reply byte for byte), unless ``frame_with_ok``
+        #: asks for a busy bus's first frame in the same segment as the last "< ok >"
         self.started = False
         self._thread = threading.Thread(target=self._run, name="socketcand-session", daemon=True)
         self._thread.start()
@@ -115,7 +118,12 @@ class _Session:
             if self._expect(buffer, "rawmode") is None:
                 return
             self.bus = can.Bus(interface="virtual", channel=self.channel)
-            connection.sendall(b"< ok >")
+            if self.frame_with_ok:   # a busy bus: the first frame shares the segment with the "< ok >"
+                connection.sendall(b"< ok >" + format_frame(can.Message(arbitration_id=0x7E5, data=b"\x00",
+                                                                        is_extended_id=False)))
+                self.started = True
+            else:
+                connection.sendall(b"< ok >")
             self._serve(buffer)
         except (OSError, can.CanError):
             pass
@@ -132,6 +140,9 @@ class _Session:
                 buffer += data
                 sent = False
                 for command in _commands(buffer):
+                    if command == "echo":   # socketcand's liveness check, answered in every mode
+                        connection.sendall(b"< echo >")
+                        continue
                     message = parse_send(command)
                     if message is not None:
                         bus.send(message)
@@ -183,6 +194,8 @@ class SocketcandServer:
         self.channel = channel
         self.sessions: list[_Session] = []
         self.connections = 0
+        #: sessions opened from now on send a frame in the same segment as the last "< ok >"
+        self.frame_with_ok = False
         self._lock = threading.Lock()
         self._listener: socket.socket | None = None
         self._running = True
@@ -226,7 +239,7 @@ class SocketcandServer:
             self.connections += 1
             with self._lock:
                 self.sessions.append(_Session(connection, self.bus_name, self.channel, self._forget,
-                                              self.service))
+                                              self.service, self.frame_with_ok))
 
     def _forget(self, session: _Session) -> None:
         with self._lock:

@@ -31,7 +31,13 @@ an EDS object dictionary, and has no call that waits for "this SYNC's TPDOs"
 with a bounded deadline.  The subset above is small, the PDO layout is static
 (in the profile, as the drive was configured with its own tool), and a scan
 needs one send of RPDO + SYNC and one bounded wait for the TPDOs: about 150
-lines with python-can and no extra thread.
+lines with python-can and no extra thread.  For socketcand the bus is
+:class:`rtctl.transports.socketcand.SocketcandBus`, not python-can's client,
+which rejects a handshake reply that shares a TCP segment with a frame.
+
+URL and handshake errors are one line each: a malformed URL, an unknown
+interface or a port outside 1-65535 is a ConfigError (exit 2); a daemon that
+cannot be reached or refuses the bus name is a TransportError (exit 3).
 
 Per-cycle exchange: ``read`` sends SYNC and waits for every mapped TPDO
 until ``io_budget`` x ``scan.period``; ``write`` sends the RPDOs, which the
@@ -51,7 +57,6 @@ statusword with the fault bit ``DEVICE_EXCEPTION``.
 from __future__ import annotations
 
 import dataclasses
-import socket
 import struct
 import time
 from collections.abc import Sequence
@@ -203,12 +208,12 @@ class CanTransport(FieldTransport):
 
         p = self.params
         if p.interface == "socketcand":
-            # python-can retries a refused connect for 10 s; probe first so reconnect stays bounded
+            from rtctl.transports.socketcand import SocketcandBus
+
             try:
-                socket.create_connection((p.host, p.port), timeout=max(self.timeout, 0.05)).close()
-            except OSError as error:
+                return SocketcandBus(p.channel, p.host, p.port, timeout=max(self.timeout, self._step_timeout))
+            except (can.CanError, OSError) as error:
                 raise TransportError(f"{self.describe()}: {error}") from None
-            return can.Bus(interface="socketcand", channel=p.channel, host=p.host, port=p.port, tcp_tune=True)
         try:
             return can.Bus(interface=p.interface, channel=p.channel)
         except (can.CanError, OSError) as error:
@@ -462,12 +467,21 @@ def make(url: str, profile: Any) -> CanTransport:
     parts = parse_url(url, "can")
     params = link_params(profile, "can", Params, parts.query)
     if parts.host:
+        import can
+
+        if parts.host not in can.VALID_INTERFACES:
+            raise ConfigError(f"io URL {url!r}: unknown CAN interface {parts.host!r}; expected socketcand, "
+                              f"socketcan, virtual or another python-can interface")
         segments = [s for s in parts.path.split("/") if s]
         overrides: dict[str, Any] = {"interface": parts.host}
         if parts.host == "socketcand":
             if len(segments) != 2 or ":" not in segments[0]:
                 raise ConfigError(f"io URL {url!r}: expected can://socketcand/HOST:PORT/CHANNEL")
             host, _, port = segments[0].rpartition(":")
+            if not host:
+                raise ConfigError(f"io URL {url!r}: expected a host before ':{port}' (can://socketcand/HOST:PORT/CHANNEL)")
+            if not port.isdigit() or not 1 <= int(port) <= 65535:
+                raise ConfigError(f"io URL {url!r}: socketcand port must be a number 1-65535, found {port!r}")
             overrides.update(host=host, port=int(port), channel=segments[1])
         elif segments:
             overrides["channel"] = segments[-1]
