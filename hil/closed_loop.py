@@ -162,13 +162,16 @@ class Stall:
         return self.watchdog.get("tripped_at", math.nan) - self.stopped_at
 
 
-def run_stalled(profile: str, link: str, after: float, stop_for: float, duration: float = 30.0) -> Stall:
+def run_stalled(profile: str, link: str, after: float, stop_for: float, duration: float = 30.0,
+                beside=None) -> Stall:
     """Run the runtime against the emulator; ``after`` s into the cyclic exchange freeze it (SIGSTOP) for ``stop_for`` s.
 
     The runtime's process is stopped as a hung host or a debugger would stop
     it: its scan, its heartbeat and its own watchdog stop together, and only the
     drive's watchdog can act.  After SIGCONT the run goes on until it faults or
     ``duration`` ends; then the emulator is stopped and both sides are returned.
+    ``beside(url)``, when given, is called once the plant runs and returns a
+    callable that stops what it started (a second client of the device).
     """
     with tempfile.TemporaryDirectory(prefix="rtctl-stall-") as scratch:
         stats_path = os.path.join(scratch, "stats.json")
@@ -181,12 +184,15 @@ def run_stalled(profile: str, link: str, after: float, stop_for: float, duration
                        "--no-status", "--no-hmi", "--stats-json", stats_path]
             run = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env())
             _wait_line(emulator, "RELEASED", 60.0)
+            stop_beside = beside(url) if beside is not None else None
             time.sleep(after)
             os.kill(run.pid, signal.SIGSTOP)
             stopped_at = time.monotonic()
             time.sleep(stop_for)
             continued_at = time.monotonic()
             os.kill(run.pid, signal.SIGCONT)
+            if stop_beside is not None:
+                stop_beside()
             run_out, run_err = run.communicate(timeout=duration + 60.0)
         finally:
             if run is not None and run.poll() is None:

@@ -5,7 +5,8 @@ The register image follows the profile's ``io.links.modbus-tcp`` /
 registers are refreshed from the emulator on every read (encoder counts,
 status word, sample counter), written output registers are decoded and
 applied to the plant at once (velocity or voltage command, control word).
-Every valid request feeds the drive's watchdog; a write of the
+Every valid request feeds the drive's watchdog (with a life word,
+``heartbeat``, only a change of that word does, as a PLC life-bit check); a write of the
 communication-timeout register (``comm_timeout``) arms it with that time; a
 control word with the ``reset`` bit clears a watchdog fault, and only then
 does the enable value enable the drive again.
@@ -68,6 +69,8 @@ class ModbusDrive:
             spans.append((params.counter, 1))
         if params.comm_timeout is not None:
             spans.append((params.comm_timeout.address, 1))
+        if params.heartbeat is not None:
+            spans.append((params.heartbeat, 1))
         self.start = min(a for a, _ in spans)
         self.count = max(a + w for a, w in spans) - self.start
         self._image = [0] * self.count
@@ -83,7 +86,7 @@ class ModbusDrive:
     async def _action(self, function_code: int, start_address: int, address: int, count: int,
                       registers: list[int], set_values: list[int] | list[bool] | None) -> None:
         offset = start_address - self.start
-        self.emulator.watchdog.feed()
+        self._request_seen()
         if set_values:
             if function_code != 23:   # a slow drive takes its time before it acts (FC23: in its read part)
                 delay = self.emulator.faults.delay()
@@ -103,7 +106,7 @@ class ModbusDrive:
         """A valid read request: the registers ``address`` .. ``address + count - 1``, None outside the image."""
         if address < self.start or address + count > self.start + self.count:
             return None
-        self.emulator.watchdog.feed()
+        self._request_seen()
         self.requests += 1
         self._refresh()
         return self._image[address - self.start:address - self.start + count]
@@ -112,13 +115,23 @@ class ModbusDrive:
         """A valid write request; False (nothing written) outside the image."""
         if address < self.start or address + len(values) > self.start + self.count:
             return False
-        self.emulator.watchdog.feed()
+        self._request_seen()
         self._written(address, values)
         return True
+
+    def _request_seen(self) -> None:
+        """Any valid request feeds the communication timeout, unless the drive supervises a life word."""
+        if self.params.heartbeat is None:
+            self.emulator.watchdog.feed()
 
     def _written(self, address: int, values: list[int]) -> None:
         image = self._image
         written = range(address - self.start, address - self.start + len(values))
+        beat = self.params.heartbeat
+        if beat is not None and beat - self.start in written:
+            before = image[beat - self.start]
+            if int(values[beat - address]) & 0xFFFF != before:
+                self.emulator.watchdog.feed()   # the master itself scanned: its life word changed
         for i, value in enumerate(values):
             index = address + i - self.start
             if 0 <= index < self.count:

@@ -12,7 +12,10 @@ every register by the ``signal`` of the channel it carries; 32-bit values
 status word (fault bits -> ``DEVICE_EXCEPTION``) and sample counter (not
 advancing for ``stale_cycles`` scans -> ``STALE``) are read with the inputs;
 an optional control word is written with the outputs (its ``enable`` value
-while open, ``disable`` on close).
+while open, ``disable`` on close), and an optional life word (``heartbeat``)
+that the runtime increments every scan, for a drive that supervises its
+master by that word changing rather than by requests arriving (a second
+Modbus client's polls feed a communication timeout, not a life word).
 
 Timeouts are ``io_budget`` x ``scan.period``, so no scan waits on the link
 longer than its I/O budget: with FC3 + FC16 the two transactions share that
@@ -119,6 +122,10 @@ class Params:
     control_word: ControlWord | None = option(None, doc="drive control word written with the outputs")
     counter: int | None = number(None, minimum=0, maximum=65535, doc="sample-counter register read with the inputs (stale detection)")
     comm_timeout: CommTimeout | None = option(None, doc="drive's communication-timeout register, written when the scan starts")
+    heartbeat: int | None = number(None, minimum=0, maximum=65535,
+                                   doc="life-word register the runtime increments every scan, written with the outputs "
+                                       "(a drive that supervises it for change stops when the runtime stops, "
+                                       "whoever else polls it)")
     stale_cycles: int = number(5, minimum=1, doc="scans with an unchanged sample counter before STALE")
     device_id: int = number(1, minimum=0, maximum=247, doc="Modbus unit / slave id")
     combined: bool = option(True, doc="one FC23 transaction per scan (device must support FC23)")
@@ -168,6 +175,8 @@ class ModbusTransport(FieldTransport):
             extra_in.append((params.counter, 1))
         self.read_block = _Block(self._in, extra_in) if self._in or extra_in else None
         extra_out = [(params.control_word.address, 1)] if params.control_word is not None else []
+        if params.heartbeat is not None:
+            extra_out.append((params.heartbeat, 1))
         self.write_block = _Block(self._out, extra_out) if self._out or extra_out else None
         if self.write_block is not None:
             used = sum(codecs.width(r.type) for r in self._out) + len(extra_out)
@@ -182,6 +191,7 @@ class ModbusTransport(FieldTransport):
         self._status_offset = rb.offset(params.status_word.address) if params.status_word else -1
         self._fault_mask = params.status_word.fault_mask if params.status_word else 0
         self._counter_offset = rb.offset(params.counter) if params.counter is not None else -1
+        self._heartbeat_offset = wb.offset(params.heartbeat) if params.heartbeat is not None else -1
         self._words = [0] * (wb.count if wb else 0)
         if params.control_word is not None:
             self._words[wb.offset(params.control_word.address)] = params.control_word.enable
@@ -461,6 +471,9 @@ class ModbusTransport(FieldTransport):
         encode = codecs.encode
         for value, (offset, kind, order) in zip(raw_outputs, self._out_layout):
             encode(value, kind, order, words, offset)
+        beat = self._heartbeat_offset
+        if beat >= 0:   # the life word: a new value every scan, so the drive sees the runtime itself scanning
+            words[beat] = (words[beat] + 1) & 0xFFFF
         if self.combined:
             return Status.OK if self._wire is not None else Status.DISCONNECTED
         # FC16 gets what FC3 left of this scan's budget: the two never wait longer than one budget
