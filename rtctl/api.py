@@ -24,7 +24,7 @@ from rtctl.errors import ConfigError, DesignError, RtctlError, TransportError
 from rtctl.image import ProcessImage
 from rtctl.plant.model import PlantModel, integrate, rk4_step
 from rtctl.profile.fields import number, option, quantity
-from rtctl.transports.base import Status, Transport
+from rtctl.transports.base import Shutdown, Status, Transport
 from rtctl.units import UNITS, parse_quantity
 
 #: version of this surface (semantic versioning): major.minor
@@ -35,7 +35,7 @@ _LAZY = {"blocks": "rtctl.blocks", "testing": "rtctl.testing", "plugins": "rtctl
 
 __all__ = [
     "API_VERSION", "ConfigError", "DesignError", "PlantModel", "ProcessImage", "Program", "RtctlError",
-    "Status", "Transport", "TransportError", "UNITS", "integrate", "number", "option", "parse_quantity",
+    "Shutdown", "Status", "Transport", "TransportError", "UNITS", "integrate", "number", "option", "parse_quantity",
     "quantity", "rk4_step", *_LAZY,
 ]
 

@@ -22,7 +22,9 @@ At ``open`` the node is started (NMT) and enabled with the controlword
 sequence shutdown (0x0006) -> switch on (0x0007) -> enable operation
 (0x000F), each step confirmed by the statusword (ready to switch on, switched
 on, operation enabled); a faulted drive is first reset (0x0080).  On close the
-controlword returns to shutdown.
+RPDOs carry the last (safe) outputs with controlword shutdown, with SYNCs until
+the statusword leaves operation enabled, for up to ``DISABLE_TIME``
+(:attr:`~rtctl.transports.base.Transport.shutdown`).
 
 Library choice: python-can directly.  ``canopen`` (installed) fits a
 configuration tool better than a scan loop: its ``Network`` runs a Notifier
@@ -66,8 +68,8 @@ from typing import Any, Literal
 from rtctl.errors import ConfigError, TransportError
 from rtctl.profile.fields import number, option, quantity
 from rtctl.transports import feasibility
-from rtctl.transports.base import Status
-from rtctl.transports.link import FieldTransport, io_timeout, link_params, parse_url
+from rtctl.transports.base import Shutdown, Status
+from rtctl.transports.link import DISABLE_TIME, FieldTransport, io_timeout, link_params, parse_url
 
 NMT, SYNC, HEARTBEAT, EMCY, SDO_REQUEST, SDO_RESPONSE = 0x000, 0x080, 0x700, 0x080, 0x600, 0x580
 #: CiA 301 heartbeat consumer time, object 0x1016 sub 1
@@ -416,9 +418,36 @@ class CanTransport(FieldTransport):
 
     def _close(self) -> None:
         if self._bus is not None:
-            self._controlword = CONTROL_SHUTDOWN
-            self._send_rpdos()
+            try:
+                self.shutdown = self._disable()
+            finally:
+                self._controlword = CONTROL_SHUTDOWN
         self._shutdown_bus()
+
+    def _disable(self) -> Shutdown:
+        """RPDOs with the last (safe) outputs and controlword shutdown, SYNC until the statusword leaves
+        operation enabled (ready to switch on, or fault), for up to ``DISABLE_TIME``."""
+        started = time.monotonic()
+        self._controlword = CONTROL_SHUTDOWN
+        tries, status = 0, Status.TIMEOUT
+        mask, enabled_value = OPERATION_ENABLED
+        while time.monotonic() - started < DISABLE_TIME:
+            tries += 1
+            if not self._send_rpdos():
+                status = Status.DISCONNECTED
+                break
+            status = self._sync(None)
+            if status == Status.OK and self.statusword & mask != enabled_value:
+                took = time.monotonic() - started
+                return Shutdown(True, False, f"{self.describe()}: safe outputs and controlword shutdown (0x0006) "
+                                             f"confirmed by the drive in {took * 1e3:.1f} ms ({tries} "
+                                             f"{'try' if tries == 1 else 'tries'}); statusword 0x{self.statusword:04X}")
+        enabled = self.statusword & mask == enabled_value
+        return Shutdown(False, enabled, f"{self.describe()}: safe outputs and controlword shutdown (0x0006) NOT "
+                                        f"confirmed by the drive within {DISABLE_TIME:g} s ({tries} "
+                                        f"{'try' if tries == 1 else 'tries'}, last {status.name.lower()}); its last "
+                                        f"statusword 0x{self.statusword:04X} says "
+                                        f"{'operation enabled' if enabled else 'not enabled'}")
 
     def _read(self, t: float, raw_inputs: list[float]) -> Status:
         if self._bus is None:

@@ -20,6 +20,10 @@ from urllib.parse import parse_qsl, urlsplit
 from rtctl.errors import ConfigError
 from rtctl.transports.base import Transport
 
+#: s a link's close waits for the device to acknowledge the safe outputs and the disable, retrying,
+#: before the disable is reported unconfirmed (``Transport.shutdown``)
+DISABLE_TIME = 1.0
+
 
 @dataclasses.dataclass(frozen=True)
 class LinkUrl:

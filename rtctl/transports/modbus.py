@@ -45,7 +45,7 @@ from rtctl.errors import ConfigError, InfeasibleError, TransportError
 from rtctl.profile.fields import number, option, quantity
 from rtctl.transports import codecs, feasibility
 from rtctl.transports.base import Shutdown, Status
-from rtctl.transports.link import FieldTransport, StaleCounter, io_timeout, link_params, parse_url
+from rtctl.transports.link import DISABLE_TIME, FieldTransport, StaleCounter, io_timeout, link_params, parse_url
 
 
 #: Modbus exception codes (Modbus Application Protocol v1.1b3, section 7)
@@ -54,8 +54,6 @@ EXCEPTIONS = {1: "illegal function", 2: "illegal data address", 3: "illegal data
               0x0A: "gateway path unavailable", 0x0B: "gateway target device failed to respond"}
 #: s a set-up transaction at open (FC23 check, fault reset, communication timeout) is retried while it times out
 SETUP_TIME = 1.0
-#: s the disable at close waits for the drive's acknowledgement, retrying, before it is reported unconfirmed
-DISABLE_TIME = 1.0
 #: CiA 402 status word: these bits ...
 ENABLED_MASK = 0x006F
 #: ... equal to this mean "operation enabled"

@@ -44,8 +44,8 @@ from typing import Any, Literal
 from rtctl.errors import ConfigError, TransportError
 from rtctl.profile.fields import number, option, quantity
 from rtctl.transports import codecs, feasibility, framing
-from rtctl.transports.base import Status
-from rtctl.transports.link import FieldTransport, StaleCounter, io_timeout, link_params, parse_url
+from rtctl.transports.base import Shutdown, Status
+from rtctl.transports.link import DISABLE_TIME, FieldTransport, StaleCounter, io_timeout, link_params, parse_url
 
 POLL, CONFIG = 0x02, 0x03
 CONFIG_FORMAT = struct.Struct("<H")
@@ -175,15 +175,35 @@ class SerialTransport(FieldTransport):
                              f"{status.name.lower()}")
 
     def _close(self) -> None:
-        port, self._serial = self._serial, None
-        if port is None:
+        if self._serial is None:
             return
         try:
-            if self.params.combined:  # the last (safe) outputs still have to reach the board
-                port.write(self._frame(framing.COMMAND, enable=False))
-            port.close()
-        except Exception:  # noqa: BLE001 - closing a broken port must not raise
-            pass
+            self.shutdown = self._disable()
+        finally:
+            port, self._serial = self._serial, None
+            if port is not None:
+                try:
+                    port.close()
+                except Exception:  # noqa: BLE001 - closing a broken port must not raise
+                    pass
+
+    def _disable(self) -> Shutdown:
+        """The last (safe) outputs with the driver off; confirmed by a SAMPLE without the enabled bit, retried."""
+        started = time.monotonic()
+        tries, status = 0, Status.TIMEOUT
+        while time.monotonic() - started < DISABLE_TIME and self._serial is not None:
+            tries += 1
+            status = self._exchange(framing.COMMAND, None, enable=False)
+            if status in (Status.OK, Status.DEVICE_EXCEPTION) and not self.status & STATUS_ENABLED:
+                took = time.monotonic() - started
+                return Shutdown(True, False, f"{self.describe()}: safe outputs and driver off confirmed by the "
+                                             f"board in {took * 1e3:.1f} ms ({tries} {'try' if tries == 1 else 'tries'}); "
+                                             f"board status 0x{self.status:02X}")
+        enabled = bool(self.status & STATUS_ENABLED)
+        return Shutdown(False, enabled, f"{self.describe()}: safe outputs and driver off NOT confirmed by the board "
+                                        f"within {DISABLE_TIME:g} s ({tries} {'try' if tries == 1 else 'tries'}, last "
+                                        f"{status.name.lower()}); its last status 0x{self.status:02X} says "
+                                        f"{'enabled' if enabled else 'disabled'}")
 
     def _frame(self, message_type: int, enable: bool = True) -> bytes:
         self._sequence = (self._sequence + 1) & 0xFF
@@ -198,7 +218,7 @@ class SerialTransport(FieldTransport):
         payload = self._command.pack(FLAG_ENABLE if enable else 0, *values)
         return framing.encode_frame(self._sequence, framing.COMMAND, payload)
 
-    def _exchange(self, message_type: int, raw_inputs: list[float] | None) -> Status:
+    def _exchange(self, message_type: int, raw_inputs: list[float] | None, enable: bool = True) -> Status:
         from serial import SerialTimeoutException
 
         port = self._serial
@@ -209,7 +229,7 @@ class SerialTransport(FieldTransport):
             if port.in_waiting:
                 port.reset_input_buffer()  # late replies to timed-out requests
             self._reader.clear()
-            port.write(self._frame(message_type))
+            port.write(self._frame(message_type, enable))
             status = Status.TIMEOUT
             while True:
                 remaining = deadline - time.monotonic()
