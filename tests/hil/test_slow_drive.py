@@ -5,7 +5,9 @@ every reply 20 ms late, a drive slower than the 5-8 ms I/O budget of cp1h-cart's
 10 ms scan; ``--late-every 10 --late-by``: every 10th reply comes after the
 master's timeout) and ``rtctl run --io URL``.  The late-reply run has a CPU hog
 beside it, as a loaded machine would.  Counts are compared with what the
-emulator says it did; no time is asserted.
+emulator says it did; no time is asserted.  The profile's watchdogs are relaxed
+(tests/conftest.py: tolerant_copy): a host stall under the hog must not trip the
+drive's 90 ms communication timeout, which is not what these tests are about.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import pytest
 
 from rtctl_hil.closed_loop import run_closed_loop
 from rtctl_hil.faults import FaultPlan
+from tests.conftest import tolerant_copy
 
 LINKS = ("modbus-tcp", "modbus-rtu")
 
@@ -30,8 +33,8 @@ def _hog() -> subprocess.Popen:
 
 
 @pytest.mark.parametrize("link", LINKS)
-def test_a_slow_drive_faults_on_the_link_and_is_disabled_with_confirmation(link):
-    loop = run_closed_loop("cp1h-cart", link, 1.0, FaultPlan(latency=0.02))
+def test_a_slow_drive_faults_on_the_link_and_is_disabled_with_confirmation(link, tmp_path):
+    loop = run_closed_loop(tolerant_copy("cp1h-cart", tmp_path), link, 1.0, FaultPlan(latency=0.02))
     stats = loop.stats
     assert loop.returncode == 4, loop.run_stdout[-2000:] + loop.run_stderr[-2000:]
     assert stats["fault"].startswith("I/O fault: ") and "watchdog" not in stats["fault"], stats["fault"]
@@ -45,12 +48,13 @@ def test_a_slow_drive_faults_on_the_link_and_is_disabled_with_confirmation(link)
     assert last.startswith("disable: ") and "confirmed by the drive" in last, last
 
 
-def test_fc3_and_fc16_share_one_budget_so_a_slow_drive_is_an_io_fault_not_a_watchdog_one():
+def test_fc3_and_fc16_share_one_budget_so_a_slow_drive_is_an_io_fault_not_a_watchdog_one(tmp_path):
     """TCP only: at 115200 baud FC3 + FC16 do not fit cp1h-cart's 10 ms scan (the run is refused)."""
     link = "modbus-tcp"
     hog = _hog()
     try:
-        loop = run_closed_loop("cp1h-cart", link, 1.0, FaultPlan(latency=0.02), url_options="combined=0")
+        loop = run_closed_loop(tolerant_copy("cp1h-cart", tmp_path), link, 1.0, FaultPlan(latency=0.02),
+                               url_options="combined=0")
     finally:
         hog.kill()
         hog.wait()
@@ -62,10 +66,10 @@ def test_fc3_and_fc16_share_one_budget_so_a_slow_drive_is_an_io_fault_not_a_watc
 
 
 @pytest.mark.parametrize("link", LINKS)
-def test_late_replies_are_counted_late_never_crc_errors_and_cost_no_fault(link):
+def test_late_replies_are_counted_late_never_crc_errors_and_cost_no_fault(link, tmp_path):
     hog = _hog()
     try:
-        loop = run_closed_loop("cp1h-cart", link, 2.0, FaultPlan(late_every=10, late_by=0.01))
+        loop = run_closed_loop(tolerant_copy("cp1h-cart", tmp_path), link, 2.0, FaultPlan(late_every=10, late_by=0.01))
     finally:
         hog.kill()
         hog.wait()
@@ -82,8 +86,8 @@ def test_late_replies_are_counted_late_never_crc_errors_and_cost_no_fault(link):
 
 
 @pytest.mark.parametrize("link", LINKS)
-def test_a_drive_too_slow_for_set_up_is_one_line_naming_the_late_replies(link):
-    loop = run_closed_loop("cp1h-cart", link, 1.0, FaultPlan(latency=0.6))
+def test_a_drive_too_slow_for_set_up_is_one_line_naming_the_late_replies(link, tmp_path):
+    loop = run_closed_loop(tolerant_copy("cp1h-cart", tmp_path), link, 1.0, FaultPlan(latency=0.6))
     assert loop.returncode == 3, loop.run_stdout[-2000:] + loop.run_stderr[-2000:]
     error = [line for line in loop.run_stderr.splitlines() if "error:" in line]
     assert len(error) == 1 and "Traceback" not in loop.run_stderr, loop.run_stderr
@@ -92,9 +96,9 @@ def test_a_drive_too_slow_for_set_up_is_one_line_naming_the_late_replies(link):
 
 
 @pytest.mark.parametrize("link", LINKS)
-def test_a_drive_that_stops_answering_before_the_stop_is_a_named_warning_and_exit_4(link):
+def test_a_drive_that_stops_answering_before_the_stop_is_a_named_warning_and_exit_4(link, tmp_path):
     # silent from 0.7 s of a 1 s run: fewer bad cycles than the 50 of a fault, so the run stops normally
-    loop = run_closed_loop("cp1h-cart", link, 1.0, FaultPlan(silent_at=0.7))
+    loop = run_closed_loop(tolerant_copy("cp1h-cart", tmp_path), link, 1.0, FaultPlan(silent_at=0.7))
     assert loop.returncode == 4, loop.run_stdout[-2000:] + loop.run_stderr[-2000:]
     assert loop.stats["state"] == "stopped" and loop.stats["disable"]["confirmed"] is False, loop.stats
     warnings = [w for w in loop.stats["warnings"] if w.startswith("disable not confirmed: ")]
