@@ -101,7 +101,7 @@ def main(args: argparse.Namespace) -> int:
         finally:
             if status:
                 status.stop()
-    shutdown = transport.shutdown
+    shutdown = getattr(transport, "shutdown", None)   # a user transport may predate it
     if shutdown is not None and not shutdown.confirmed:
         warn(f"disable not confirmed: {shutdown.text}")
     summary = executor.stats.summary()
