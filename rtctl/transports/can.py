@@ -418,10 +418,11 @@ class CanTransport(FieldTransport):
 
     def _close(self) -> None:
         if self._bus is not None:
-            try:
-                self.shutdown = self._disable()
-            finally:
+            if self.reconnecting:   # a broken link: one best-effort shutdown, no wait in the scan
                 self._controlword = CONTROL_SHUTDOWN
+                self._send_rpdos()
+            else:
+                self.shutdown = self._disable()
         self._shutdown_bus()
 
     def _disable(self) -> Shutdown:

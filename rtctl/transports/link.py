@@ -134,12 +134,20 @@ class FieldTransport(Transport):
     ``NOT_OPEN``, which names the runtime's state, not the link's).
     """
 
+    #: True while :meth:`reconnect` closes the broken link: ``_close`` then does not wait for the
+    #: device to confirm a disable (that wait, up to :data:`DISABLE_TIME`, is for the final close)
+    reconnecting = False
+
     def reconnect(self) -> bool:
         """Try once to re-establish the link; True when it is up again.  Never raises."""
         if not self.is_open:
             return False
         try:
-            self._close()
+            self.reconnecting = True
+            try:
+                self._close()
+            finally:
+                self.reconnecting = False
             self._open()
         except OSError:
             return False

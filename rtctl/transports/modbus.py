@@ -366,7 +366,7 @@ class ModbusTransport(FieldTransport):
             return
         self._wire = wire
         try:
-            if wire.connected and self.write_block is not None:
+            if wire.connected and self.write_block is not None and not self.reconnecting:
                 self.shutdown = self._disable()
         finally:
             self._wire = None

@@ -178,7 +178,8 @@ class SerialTransport(FieldTransport):
         if self._serial is None:
             return
         try:
-            self.shutdown = self._disable()
+            if not self.reconnecting:
+                self.shutdown = self._disable()
         finally:
             port, self._serial = self._serial, None
             if port is not None:
