@@ -28,7 +28,7 @@ from rtctl.machine import (ExperimentResult, Machine, ModuleMachine, Scenario, S
                            TuningOutcome)
 from rtctl.plant.model import PlantModel, integrate, rk4_step
 from rtctl.profile.fields import number, option, quantity
-from rtctl.transports.base import Status, Transport
+from rtctl.transports.base import Shutdown, Status, Transport
 from rtctl.transports.link import link_params, parse_url
 from rtctl.units import UNITS, parse_quantity
 
@@ -40,10 +40,9 @@ _LAZY = {"blocks": "rtctl.blocks", "testing": "rtctl.testing", "plugins": "rtctl
 
 __all__ = [
     "API_VERSION", "ConfigError", "DesignError", "ExperimentResult", "FieldError", "Machine", "ModuleMachine",
-    "PlantModel",
-    "ProcessImage", "Program", "RtctlError", "Scenario", "SimOptions", "Status", "Transport", "TransportError",
-    "TuneOptions", "TuningOutcome", "UNITS", "build_plant", "integrate", "link_params", "number", "option",
-    "parse_quantity", "parse_url", "quantity", "rk4_step", *_LAZY,
+    "PlantModel", "ProcessImage", "Program", "RtctlError", "Scenario", "Shutdown", "SimOptions", "Status",
+    "Transport", "TransportError", "TuneOptions", "TuningOutcome", "UNITS", "build_plant", "integrate",
+    "link_params", "number", "option", "parse_quantity", "parse_url", "quantity", "rk4_step", *_LAZY,
 ]
 
 

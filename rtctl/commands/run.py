@@ -116,7 +116,7 @@ def main(args: argparse.Namespace) -> int:
                 status.stop()
     if retain is not None:
         retain.save(program, executor.cycle, state.value)
-    shutdown = transport.shutdown
+    shutdown = getattr(transport, "shutdown", None)   # a user transport may predate it
     if shutdown is not None and not shutdown.confirmed:
         warn(f"disable not confirmed: {shutdown.text}")
     summary = executor.stats.summary()

@@ -22,7 +22,9 @@ At ``open`` the node is started (NMT) and enabled with the controlword
 sequence shutdown (0x0006) -> switch on (0x0007) -> enable operation
 (0x000F), each step confirmed by the statusword (ready to switch on, switched
 on, operation enabled); a faulted drive is first reset (0x0080).  On close the
-controlword returns to shutdown.
+RPDOs carry the last (safe) outputs with controlword shutdown, with SYNCs until
+the statusword leaves operation enabled, for up to ``DISABLE_TIME``
+(:attr:`~rtctl.transports.base.Transport.shutdown`).
 
 Library choice: python-can directly.  ``canopen`` (installed) fits a
 configuration tool better than a scan loop: its ``Network`` runs a Notifier
@@ -31,7 +33,13 @@ an EDS object dictionary, and has no call that waits for "this SYNC's TPDOs"
 with a bounded deadline.  The subset above is small, the PDO layout is static
 (in the profile, as the drive was configured with its own tool), and a scan
 needs one send of RPDO + SYNC and one bounded wait for the TPDOs: about 150
-lines with python-can and no extra thread.
+lines with python-can and no extra thread.  For socketcand the bus is
+:class:`rtctl.transports.socketcand.SocketcandBus`, not python-can's client,
+which rejects a handshake reply that shares a TCP segment with a frame.
+
+URL and handshake errors are one line each: a malformed URL, an unknown
+interface or a port outside 1-65535 is a ConfigError (exit 2); a daemon that
+cannot be reached or refuses the bus name is a TransportError (exit 3).
 
 Per-cycle exchange: ``read`` sends SYNC and waits for every mapped TPDO
 until ``io_budget`` x ``scan.period``; ``write`` sends the RPDOs, which the
@@ -51,7 +59,6 @@ statusword with the fault bit ``DEVICE_EXCEPTION``.
 from __future__ import annotations
 
 import dataclasses
-import socket
 import struct
 import time
 from collections.abc import Sequence
@@ -61,8 +68,8 @@ from typing import Any, Literal
 from rtctl.errors import ConfigError, TransportError
 from rtctl.profile.fields import number, option, quantity
 from rtctl.transports import feasibility
-from rtctl.transports.base import Status
-from rtctl.transports.link import FieldTransport, io_timeout, link_params, parse_url
+from rtctl.transports.base import Shutdown, Status
+from rtctl.transports.link import DISABLE_TIME, FieldTransport, io_timeout, link_params, parse_url
 
 NMT, SYNC, HEARTBEAT, EMCY, SDO_REQUEST, SDO_RESPONSE = 0x000, 0x080, 0x700, 0x080, 0x600, 0x580
 #: CiA 301 heartbeat consumer time, object 0x1016 sub 1
@@ -203,12 +210,12 @@ class CanTransport(FieldTransport):
 
         p = self.params
         if p.interface == "socketcand":
-            # python-can retries a refused connect for 10 s; probe first so reconnect stays bounded
+            from rtctl.transports.socketcand import SocketcandBus
+
             try:
-                socket.create_connection((p.host, p.port), timeout=max(self.timeout, 0.05)).close()
-            except OSError as error:
+                return SocketcandBus(p.channel, p.host, p.port, timeout=max(self.timeout, self._step_timeout))
+            except (can.CanError, OSError) as error:
                 raise TransportError(f"{self.describe()}: {error}") from None
-            return can.Bus(interface="socketcand", channel=p.channel, host=p.host, port=p.port, tcp_tune=True)
         try:
             return can.Bus(interface=p.interface, channel=p.channel)
         except (can.CanError, OSError) as error:
@@ -411,9 +418,37 @@ class CanTransport(FieldTransport):
 
     def _close(self) -> None:
         if self._bus is not None:
-            self._controlword = CONTROL_SHUTDOWN
-            self._send_rpdos()
+            if self.reconnecting:   # a broken link: one best-effort shutdown, no wait in the scan
+                self._controlword = CONTROL_SHUTDOWN
+                self._send_rpdos()
+            else:
+                self.shutdown = self._disable()
         self._shutdown_bus()
+
+    def _disable(self) -> Shutdown:
+        """RPDOs with the last (safe) outputs and controlword shutdown, SYNC until the statusword leaves
+        operation enabled (ready to switch on, or fault), for up to ``DISABLE_TIME``."""
+        started = time.monotonic()
+        self._controlword = CONTROL_SHUTDOWN
+        tries, status = 0, Status.TIMEOUT
+        mask, enabled_value = OPERATION_ENABLED
+        while time.monotonic() - started < DISABLE_TIME:
+            tries += 1
+            if not self._send_rpdos():
+                status = Status.DISCONNECTED
+                break
+            status = self._sync(None)
+            if status == Status.OK and self.statusword & mask != enabled_value:
+                took = time.monotonic() - started
+                return Shutdown(True, False, f"{self.describe()}: safe outputs and controlword shutdown (0x0006) "
+                                             f"confirmed by the drive in {took * 1e3:.1f} ms ({tries} "
+                                             f"{'try' if tries == 1 else 'tries'}); statusword 0x{self.statusword:04X}")
+        enabled = self.statusword & mask == enabled_value
+        return Shutdown(False, enabled, f"{self.describe()}: safe outputs and controlword shutdown (0x0006) NOT "
+                                        f"confirmed by the drive within {DISABLE_TIME:g} s ({tries} "
+                                        f"{'try' if tries == 1 else 'tries'}, last {status.name.lower()}); its last "
+                                        f"statusword 0x{self.statusword:04X} says "
+                                        f"{'operation enabled' if enabled else 'not enabled'}")
 
     def _read(self, t: float, raw_inputs: list[float]) -> Status:
         if self._bus is None:
@@ -462,12 +497,21 @@ def make(url: str, profile: Any) -> CanTransport:
     parts = parse_url(url, "can")
     params = link_params(profile, "can", Params, parts.query)
     if parts.host:
+        import can
+
+        if parts.host not in can.VALID_INTERFACES:
+            raise ConfigError(f"io URL {url!r}: unknown CAN interface {parts.host!r}; expected socketcand, "
+                              f"socketcan, virtual or another python-can interface")
         segments = [s for s in parts.path.split("/") if s]
         overrides: dict[str, Any] = {"interface": parts.host}
         if parts.host == "socketcand":
             if len(segments) != 2 or ":" not in segments[0]:
                 raise ConfigError(f"io URL {url!r}: expected can://socketcand/HOST:PORT/CHANNEL")
             host, _, port = segments[0].rpartition(":")
+            if not host:
+                raise ConfigError(f"io URL {url!r}: expected a host before ':{port}' (can://socketcand/HOST:PORT/CHANNEL)")
+            if not port.isdigit() or not 1 <= int(port) <= 65535:
+                raise ConfigError(f"io URL {url!r}: socketcand port must be a number 1-65535, found {port!r}")
             overrides.update(host=host, port=int(port), channel=segments[1])
         elif segments:
             overrides["channel"] = segments[-1]

@@ -20,6 +20,10 @@ from urllib.parse import parse_qsl, urlsplit
 from rtctl.errors import ConfigError
 from rtctl.transports.base import Transport
 
+#: s a link's close waits for the device to acknowledge the safe outputs and the disable, retrying,
+#: before the disable is reported unconfirmed (``Transport.shutdown``)
+DISABLE_TIME = 1.0
+
 
 @dataclasses.dataclass(frozen=True)
 class LinkUrl:
@@ -130,12 +134,20 @@ class FieldTransport(Transport):
     ``NOT_OPEN``, which names the runtime's state, not the link's).
     """
 
+    #: True while :meth:`reconnect` closes the broken link: ``_close`` then does not wait for the
+    #: device to confirm a disable (that wait, up to :data:`DISABLE_TIME`, is for the final close)
+    reconnecting = False
+
     def reconnect(self) -> bool:
         """Try once to re-establish the link; True when it is up again.  Never raises."""
         if not self.is_open:
             return False
         try:
-            self._close()
+            self.reconnecting = True
+            try:
+                self._close()
+            finally:
+                self.reconnecting = False
             self._open()
         except OSError:
             return False
