@@ -3,9 +3,11 @@
 ==========================  ==========================================================
 ``GET /``                   the page (``static/index.html``); assets under ``/static``
 ``GET /api/session``        a per-session token, the access mode, signals, parameters
+                            (429 when one address asks too fast)
 ``GET /api/history``        the trend history so far, the status, the latency figures
-``GET /api/events``         server-sent events: one update per ``web.refresh`` (samples
-                            since the last, status, latency, audit), ``end`` at the stop
+``GET /api/events?session`` server-sent events: one update per ``web.refresh`` (samples
+                            since the last, status, latency, audit), ``end`` at the stop;
+                            a page refused a live slot gets one ``refused`` event saying why
 ``POST /api/params``        ``{"values": {NAME: value}}``: one checked change, applied at a
                             cycle boundary; 200 with the cycle, or the refusal and its reason
 ``POST /api/stop``          a normal stop (safe outputs)
@@ -30,6 +32,7 @@ from starlette.staticfiles import StaticFiles
 
 from rtctl.web.hub import Hub
 from rtctl.web.security import AccessPolicy
+from rtctl.web.sessions import SessionRefused
 
 STATIC = files("rtctl.web") / "static"
 #: longest request body accepted for a write, bytes
@@ -81,6 +84,16 @@ def _client(scope) -> str:
     return f"{client[0]}:{client[1]}" if client else "?"
 
 
+def _address(scope) -> str:
+    client = scope.get("client")
+    return client[0] if client else "?"
+
+
+def _event_stream(messages, **headers) -> StreamingResponse:
+    return StreamingResponse(messages, media_type="text/event-stream",
+                             headers={"cache-control": "no-store", "x-accel-buffering": "no", **headers})
+
+
 def build_app(hub: Hub, policy: AccessPolicy) -> Starlette:
     """The dashboard application of one run."""
     setup = hub.setup
@@ -90,8 +103,14 @@ def build_app(hub: Hub, policy: AccessPolicy) -> Starlette:
         return FileResponse(str(STATIC / "index.html"), headers={"cache-control": "no-store"})
 
     async def session(request: Request) -> Response:
+        try:
+            token = policy.new_session(_address(request.scope))
+        except SessionRefused as refused:
+            return JSONResponse({"refused": refused.reason, "status": refused.status}, status_code=refused.status,
+                                headers={"retry-after": str(max(1, round(refused.retry_after))),
+                                         "cache-control": "no-store"})
         return JSONResponse({
-            "session": policy.new_session(), "mode": policy.mode, "write_refusal": policy.write_refusal,
+            "session": token, "mode": policy.mode, "write_refusal": policy.write_refusal,
             "profile": setup["profile"], "controller": setup["controller"], "summary": setup["summary"],
             "period": setup["period"], "signals": setup["signals"], "params": setup["params"],
             "outputs": setup["outputs"], "refresh": config.refresh, "history": config.history,
@@ -101,9 +120,18 @@ def build_app(hub: Hub, policy: AccessPolicy) -> Starlette:
         return JSONResponse(hub.snapshot(), headers={"cache-control": "no-store"})
 
     async def events(request: Request) -> Response:
-        subscriber = hub.subscribe()
-        if subscriber is None:
-            return PlainTextResponse(f"at most {config.max_clients} live pages at once\n", status_code=503)
+        session, address = request.query_params.get("session", ""), _address(request.scope)
+        if not policy.sessions.valid(session, address):
+            reason = "no valid session (?session=): reload the page"
+        else:
+            reason = hub.slot_refusal(session, address)
+        if reason is not None:
+            # a browser's EventSource cannot read the body of an error status: say it as an event, and
+            # ask it not to come back for a minute (the page closes the stream on reading it)
+            refusal = json.dumps({"type": "refused", "reason": reason})
+            return _event_stream(iter([f"retry: 60000\ndata: {refusal}\n\n"]))
+        subscriber = hub.subscribe(session, address)
+        policy.sessions.page_opened(session)
 
         async def stream():
             try:
@@ -117,9 +145,9 @@ def build_app(hub: Hub, policy: AccessPolicy) -> Starlette:
                         return
             finally:
                 hub.unsubscribe(subscriber)
+                policy.sessions.page_closed(session)
 
-        return StreamingResponse(stream(), media_type="text/event-stream",
-                                 headers={"cache-control": "no-store", "x-accel-buffering": "no"})
+        return _event_stream(stream())
 
     async def params(request: Request) -> Response:
         refused = await _write_refused(request)
@@ -144,7 +172,7 @@ def build_app(hub: Hub, policy: AccessPolicy) -> Starlette:
         return JSONResponse(result, status_code=status)
 
     async def _write_refused(request: Request) -> Response | None:
-        verdict = policy.write_check({k.lower(): v for k, v in request.headers.items()})
+        verdict = policy.write_check({k.lower(): v for k, v in request.headers.items()}, _address(request.scope))
         if verdict is None:
             return None
         status, result = hub.refuse(_client(request.scope), *verdict)

@@ -45,7 +45,8 @@ from rtctl.scan.child_process import ChildProcess
 from rtctl.scan.lifecycle import State
 from rtctl.web.address import url_host
 from rtctl.web.feed import ROW_HEAD, FeedRing
-from rtctl.web.security import AccessPolicy
+from rtctl.web.logsafe import printable
+from rtctl.web.security import AccessPolicy, wildcard_refusal
 
 log = logging.getLogger("rtctl.web")
 
@@ -92,6 +93,9 @@ class WebDashboard:
             raise ConfigError(f"{self.where}: web: the dashboard needs {' and '.join(missing)}: "
                               "pip install 'rtctl[web]'")
         self.token = web_token(config, self.where)
+        refusal = wildcard_refusal(config.bind, config.hosts)
+        if refusal:
+            raise ConfigError(f"{self.where}: {refusal}")
         registers = served_registers(profile.hmi.registers, controller) if profile.hmi is not None else ()
         self.map = RegisterMap(registers, where=f"{self.where}: hmi.registers")
         self.params = tuple(r for r in self.map.holding if r.config.writable)
@@ -322,17 +326,20 @@ class WebDashboard:
         self._child.conn.send(("done", request_id, result))
 
     def _refused(self, client: str, code: int, reason: str) -> dict:
+        reason = printable(reason)          # it may quote a request's header or a name it sent
         self.refused.append(Refusal(time.time(), client, code, reason))
-        log.warning("web write from %s refused (%d): %s", client, code, reason)
+        log.warning("web write from %s refused (%d): %s", printable(client), code, reason)
         self._say(f"refused write from {client}: {reason}")
         return {"refused": reason, "status": code}
 
     def _note(self, line: str) -> None:
+        line = printable(line)
         log.info("web %s", line)
         self._say(line)
 
     def _say(self, line: str) -> None:
-        """One audit line; on a terminal, over the live status line (which redraws itself)."""
+        """One audit line (control characters escaped); on a terminal, over the live status line."""
+        line = printable(line)
         if self.audit is not None:
             clear = "\r\033[K" if getattr(self.audit, "isatty", lambda: False)() else ""
             self.audit.write(f"{clear}rtctl run: web: {line}\n")

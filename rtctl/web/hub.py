@@ -28,6 +28,7 @@ import numpy as np
 
 from rtctl.hmi.register_map import RegisterMap, WriteRefused
 from rtctl.web.latency import LatencyDistribution
+from rtctl.web.logsafe import printable
 
 #: updates queued per live page before the oldest is dropped
 PAGE_QUEUE = 32
@@ -45,9 +46,11 @@ AUDIT_LIVE = 10
 
 
 class Subscriber:
-    """One live page: a bounded queue of JSON updates (drop-oldest)."""
+    """One live page: a bounded queue of JSON updates (drop-oldest), its session and client address."""
 
-    def __init__(self) -> None:
+    def __init__(self, session: str, address: str) -> None:
+        self.session = session
+        self.address = address
         self.queue: deque[str | None] = deque(maxlen=PAGE_QUEUE)
         self.event = asyncio.Event()
         self.dropped = 0
@@ -171,11 +174,26 @@ class Hub:
         return {"t": list(columns[0]), "values": [_finite(c) for c in columns[1:]]}
 
     # -- for the pages ----------------------------------------------------------------
-    def subscribe(self) -> Subscriber | None:
-        """A new live page, or None when ``web.max_clients`` are served already."""
-        if len(self.subscribers) >= self.config.max_clients:
-            return None
-        subscriber = Subscriber()
+    def slot_refusal(self, session: str, address: str) -> str | None:
+        """Why the page of ``session`` at ``address`` gets no live stream now, or None.
+
+        A page that opens its stream again (a reconnect) first ends its old one.
+        """
+        for old in [s for s in self.subscribers if s.session == session]:
+            old.push(None)
+            self.subscribers.discard(old)
+        config = self.config
+        if len(self.subscribers) >= config.max_clients:
+            return (f"no live slot: {config.max_clients} pages are live already (web.max_clients); "
+                    "close one and reload")
+        if sum(s.address == address for s in self.subscribers) >= config.max_clients_per_address:
+            return (f"no live slot: {config.max_clients_per_address} pages from {address} are live already "
+                    "(web.max_clients_per_address); close one and reload")
+        return None
+
+    def subscribe(self, session: str, address: str) -> Subscriber:
+        """A new live page (after :meth:`slot_refusal` said None)."""
+        subscriber = Subscriber(session, address)
         if self.ended:
             subscriber.push(json.dumps({"type": "end", "status": self.status, "latency": self._latency(True)}))
             subscriber.push(None)
@@ -192,7 +210,7 @@ class Hub:
 
     async def change(self, values: dict, client: str) -> tuple[int, dict]:
         """Check ``{register name: engineering value}`` and have the scan apply it; (HTTP status, body)."""
-        described = ", ".join(f"{name}={value:g}" for name, value in values.items())
+        described = printable(", ".join(f"{name}={value:g}" for name, value in values.items()))
         try:
             changes = self.map.decode_values(values)
         except WriteRefused as refused:
@@ -209,6 +227,7 @@ class Hub:
 
     def refuse(self, client: str, status: int, reason: str, what: str = "write") -> tuple[int, dict]:
         """A refusal made here: reported to the runtime's audit log (at most two a second)."""
+        reason = printable(reason)          # it may quote a header or a name the request sent
         result = {"refused": reason, "status": status}
         self._record(client, what, result)
         now = time.monotonic()

@@ -4,8 +4,10 @@ The rules, checked in the web process before a request reaches the runtime:
 
 * **Host** (DNS rebinding): every request must name the dashboard by an
   address it serves -- a loopback name when bound to loopback, else the bind
-  address or one of ``web.hosts`` (any host when bound to a wildcard address
-  and no ``hosts`` are listed) -- with the port it listens on.
+  address or one of ``web.hosts`` -- with the port it listens on.  A wildcard
+  bind (``0.0.0.0``, ``::``) is reached by names nobody listed, so it needs
+  ``web.hosts`` (:func:`wildcard_refusal`; the dashboard refuses to start
+  without) and then serves those names and the loopback names.
 * **Writes** (parameter changes, stop) are refused when ``web.read_only``, and
   when bound off loopback without a token: off loopback the page is read-only
   unless the profile names one.
@@ -13,7 +15,8 @@ The rules, checked in the web process before a request reaches the runtime:
   ``Origin`` (when sent) must be the page's own ``http://HOST:PORT``, a
   ``Sec-Fetch-Site`` header (when sent) must say ``same-origin``, and it must
   carry a per-session token in the ``X-Rtctl-Session`` header, handed out by
-  ``GET /api/session`` to pages of the same origin (the answer carries no CORS
+  ``GET /api/session`` to pages of the same origin (bounded, bound to the
+  client address, created at a bounded rate: :mod:`rtctl.web.sessions`) (the answer carries no CORS
   header, so a page of another origin cannot read it, and a custom header
   makes the browser ask first, which the server never allows).
 * **Token**: when the profile names one, every write carries
@@ -23,16 +26,22 @@ The rules, checked in the web process before a request reaches the runtime:
 from __future__ import annotations
 
 import hmac
-import secrets
-from collections import OrderedDict
 from collections.abc import Mapping
 
 from rtctl.web.address import LOOPBACK_NAMES, is_loopback, url_host
+from rtctl.web.logsafe import printable
+from rtctl.web.sessions import SessionTable
 
 SESSION_HEADER = "x-rtctl-session"
-#: sessions remembered at once; the oldest is forgotten first
-MAX_SESSIONS = 256
-_WILDCARDS = ("0.0.0.0", "::", "[::]")
+WILDCARDS = ("0.0.0.0", "::", "[::]")
+
+
+def wildcard_refusal(bind: str, hosts: tuple[str, ...]) -> str | None:
+    """Why a dashboard bound to ``bind`` with these ``web.hosts`` may not start, or None."""
+    if bind in WILDCARDS and not hosts:
+        return (f"web.bind: {bind} (every interface) expected web.hosts to name the host names the page is "
+                "reached by (a DNS-rebinding page names any other), found none")
+    return None
 
 
 class AccessPolicy:
@@ -57,11 +66,13 @@ class AccessPolicy:
         self.token = token
         self.loopback = is_loopback(bind)
         self.read_only = read_only
-        names = set(LOOPBACK_NAMES) if self.loopback else {url_host(bind)}
+        refusal = wildcard_refusal(bind, hosts)
+        if refusal:
+            raise ValueError(refusal)
+        names = set(LOOPBACK_NAMES) if self.loopback or bind in WILDCARDS else {url_host(bind)}
         names.update(hosts)
-        self.any_host = bind in _WILDCARDS and not hosts
         self.hosts = frozenset(names)
-        self._sessions: OrderedDict[str, None] = OrderedDict()
+        self.sessions = SessionTable()
 
     @property
     def write_refusal(self) -> str | None:
@@ -90,7 +101,7 @@ class AccessPolicy:
             name, _, port = host.rpartition(":")
         if not name or port != str(self.port):
             return f"Host {host!r} does not name this dashboard's port {self.port}"
-        if self.any_host or name in self.hosts:
+        if name in self.hosts:
             return None
         return f"Host {host!r} is not a name of this dashboard ({', '.join(sorted(self.hosts))})"
 
@@ -99,22 +110,28 @@ class AccessPolicy:
         origin = headers.get("origin")
         own = f"http://{headers.get('host', '')}"
         if origin is not None and origin != own:
-            return f"cross-origin request refused: Origin {origin} is not {own}"
+            return f"cross-origin request refused: Origin {printable(origin)} is not {printable(own)}"
         site = headers.get("sec-fetch-site")
         if site is not None and site not in ("same-origin", "none"):
-            return f"cross-site request refused (Sec-Fetch-Site: {site})"
+            return f"cross-site request refused (Sec-Fetch-Site: {printable(site)})"
         return None
 
-    def new_session(self) -> str:
-        """A fresh per-session token for a page of this origin."""
-        session = secrets.token_urlsafe(24)
-        self._sessions[session] = None
-        while len(self._sessions) > MAX_SESSIONS:
-            self._sessions.popitem(last=False)
-        return session
+    def new_session(self, address: str) -> str:
+        """A fresh per-session token for a page of this origin at client ``address``.
 
-    def write_check(self, headers: Mapping[str, str]) -> tuple[int, str] | None:
-        """Why a write request is refused, as ``(HTTP status, reason)``, or None when it may go on."""
+        Raises
+        ------
+        rtctl.web.sessions.SessionRefused
+            When ``address`` asks too fast, or every session is a live writing page's.
+        """
+        return self.sessions.create(address)
+
+    def write_check(self, headers: Mapping[str, str], address: str) -> tuple[int, str] | None:
+        """Why a write from client ``address`` is refused, as ``(HTTP status, reason)``, or None.
+
+        A write that passes every check makes its session a writing session
+        (never forgotten while active: :mod:`rtctl.web.sessions`).
+        """
         reason = self.write_refusal
         if reason:
             return 403, reason
@@ -124,10 +141,11 @@ class AccessPolicy:
         if headers.get("content-type", "").split(";")[0].strip() != "application/json":
             return 415, "a write must be application/json"
         session = headers.get(SESSION_HEADER, "")
-        if not session or session not in self._sessions:
+        if not self.sessions.valid(session, address):
             return 403, "no valid session token (X-Rtctl-Session): reload the page"
         if self.token:
             scheme, _, given = headers.get("authorization", "").partition(" ")
             if scheme.lower() != "bearer" or not hmac.compare_digest(given.strip().encode(), self.token.encode()):
                 return 401, "this dashboard needs its access token for writes"
+        self.sessions.wrote(session)
         return None

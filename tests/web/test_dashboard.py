@@ -9,10 +9,13 @@ web process stops reading.
 from __future__ import annotations
 
 import dataclasses
+import io
 import json
 import os
 import re
 import signal
+import socket
+import time
 
 import httpx
 import pytest
@@ -22,6 +25,7 @@ from rtctl.profile.loader import load_profile
 from rtctl.profile.schema import WebConfig
 from rtctl.scan.lifecycle import State
 from rtctl.web.dashboard import WebDashboard
+from rtctl.web.sessions import SESSION_BURST, SESSION_RATE
 from tests.hmi.harness import PROFILE, ProportionalProgram, Run, wait_for
 
 
@@ -30,8 +34,8 @@ def profile():
     return load_profile(str(PROFILE))
 
 
-def _dashboard(profile, **web) -> WebDashboard:
-    return WebDashboard(WebConfig(port=0, refresh=0.02, **web), profile, "test")
+def _dashboard(profile, audit=None, **web) -> WebDashboard:
+    return WebDashboard(WebConfig(port=0, refresh=0.02, **web), profile, "test", audit=audit)
 
 
 class Page:
@@ -45,6 +49,10 @@ class Page:
                         "Content-Type": "application/json", "Sec-Fetch-Site": "same-origin"}
         if token:
             self.headers["Authorization"] = f"Bearer {token}"
+
+    def events(self):
+        """The page's event stream (a context manager of the streamed response)."""
+        return self.http.stream("GET", "/api/events", params={"session": self.session["session"]})
 
     def post(self, path: str, body: dict, **headers) -> httpx.Response:
         merged = {k: v for k, v in {**self.headers, **headers}.items() if v is not None}
@@ -235,7 +243,7 @@ def test_a_fault_and_its_reason_reach_the_page_as_the_run_ends(profile):
     dashboard = _dashboard(profile)
     with Run([dashboard], profile=profile, program=_FallingProgram()) as run:
         page = Page(dashboard)
-        with page.http.stream("GET", "/api/events") as events:
+        with page.events() as events:
             last = None
             for line in events.iter_lines():
                 if line.startswith("data: "):
@@ -246,3 +254,98 @@ def test_a_fault_and_its_reason_reach_the_page_as_the_run_ends(profile):
     assert run.executor.state is State.FAULT
     assert last["type"] == "end" and last["status"]["state"] == "fault"
     assert last["status"]["fault"] == "test: pendulum fell" and last["status"]["outputs"] == {"voltage": 0.0}
+
+
+def _next_event(lines) -> dict:
+    """The next event of a stream's ``iter_lines()`` (kept by the caller: dropping it closes the stream)."""
+    for line in lines:
+        if line.startswith("data: "):
+            return json.loads(line[6:])
+    raise AssertionError("the stream ended without an event")
+
+
+def _raw_request(port: int, head: bytes) -> bytes:
+    """One HTTP/1.1 request written byte for byte (a client library refuses control characters)."""
+    with socket.create_connection(("127.0.0.1", port), timeout=10) as sock:
+        sock.sendall(head + b"Connection: close\r\nContent-Length: 0\r\n\r\n")
+        answer = b""
+        while chunk := sock.recv(65536):
+            answer += chunk
+    return answer
+
+
+def test_control_characters_in_a_refused_request_never_reach_the_log_raw(profile):
+    """S1: an Origin or Sec-Fetch-Site with ESC sequences is refused, and its audit line is escaped."""
+    audit = io.StringIO()
+    dashboard = _dashboard(profile, audit=audit)
+    with Run([dashboard], profile=profile):
+        host = f"127.0.0.1:{dashboard.port}".encode()
+        hostile = b"http://x\x1b]0;pwned\x07\x1b[2J\x9b1m\trtctl run: web: stop requested"
+        answer = _raw_request(dashboard.port, b"POST /api/stop HTTP/1.1\r\nHost: " + host + b"\r\nOrigin: "
+                              + hostile + b"\r\n")
+        assert answer.startswith(b"HTTP/1.1 403"), answer[:200]
+        wait_for(lambda: "cross-origin" in audit.getvalue(), what="the refusal's audit line")
+        # no session needed, any path: a hostile Sec-Fetch-Site is refused and reported the same way
+        # (refusals reach the log at most twice a second: sent again until one is reported)
+        for _ in range(20):
+            answer = _raw_request(dashboard.port, b"POST /api/params HTTP/1.1\r\nHost: " + host
+                                  + b"\r\nSec-Fetch-Site: cross\x1b[8m\r\n")
+            assert answer.startswith(b"HTTP/1.1 403"), answer[:200]
+            try:
+                wait_for(lambda: "Sec-Fetch-Site" in audit.getvalue(), timeout=1, what="the second audit line")
+                break
+            except AssertionError:
+                continue
+        assert "Sec-Fetch-Site" in audit.getvalue()
+    written = audit.getvalue()
+    assert not any(c in written for c in "\x1b\x9b\x07\t"), written
+    assert r"x\x1b]0;pwned\x07\x1b[2J\x9b1m\trtctl run: web: stop requested" in written
+    assert r"(Sec-Fetch-Site: cross\x1b[8m)" in written
+    assert all(c.isprintable() for r in dashboard.refused for c in r.reason)
+
+
+def test_a_flood_of_session_requests_leaves_the_operator_writing(live):
+    """S2: 300 GETs of /api/session are rate-limited; the operator's session still applies changes."""
+    run, dashboard, page = live
+    started = time.monotonic()
+    answers = [page.http.get("/api/session") for _ in range(300)]
+    elapsed = time.monotonic() - started
+    limited = [a for a in answers if a.status_code == 429]
+    assert all(a.status_code in (200, 429) for a in answers)
+    # a burst, then the refill rate: the flood cannot churn the table
+    assert 300 - len(limited) <= SESSION_BURST + SESSION_RATE * elapsed + 1
+    assert "too many new sessions from 127.0.0.1" in limited[0].json()["refused"]
+    assert int(limited[0].headers["retry-after"]) >= 1
+    response = page.post("/api/params", {"values": {"gain": 2.5}})
+    assert response.status_code == 200, response.text
+
+
+def test_event_streams_are_limited_per_address_and_a_refused_page_is_told(profile):
+    """S3: streams need a session, one address gets max_clients_per_address, the refused one is told why."""
+    dashboard = _dashboard(profile, max_clients=3, max_clients_per_address=2)
+    with Run([dashboard], profile=profile):
+        pages = [Page(dashboard) for _ in range(3)]
+        with pages[0].events() as first, pages[1].events() as second:
+            live = [first.iter_lines(), second.iter_lines()]
+            assert [_next_event(lines)["type"] for lines in live] == ["update", "update"]
+            with pages[2].events() as third:
+                refused = _next_event(third.iter_lines())
+            assert refused["type"] == "refused"
+            assert "2 pages from 127.0.0.1 are live already (web.max_clients_per_address)" in refused["reason"]
+            assert [_next_event(lines)["type"] for lines in live] == ["update", "update"]   # still live
+        with pages[0].http.stream("GET", "/api/events") as bare:                          # no session: no slot
+            assert "no valid session" in _next_event(bare.iter_lines())["reason"]
+        with pages[2].events() as third:                                                 # the slots are free again
+            assert _next_event(third.iter_lines())["type"] == "update"
+        for page in pages:
+            page.close()
+
+
+def test_a_wildcard_bind_needs_web_hosts(profile):
+    """S4: --web 0.0.0.0:PORT without web.hosts refuses to start, in one line; with hosts it starts."""
+    with pytest.raises(ConfigError) as refused:
+        _dashboard(profile, bind="0.0.0.0", token="t")
+    message = str(refused.value)
+    assert "\n" not in message and "web.bind: 0.0.0.0" in message and "expected web.hosts" in message
+    assert message.startswith(str(profile.path))
+    assert _dashboard(profile, bind="0.0.0.0", token="t", hosts=("rig-7.plant",)).params

@@ -327,13 +327,26 @@
     }
   }
 
+  function refusedSlot(reason) {
+    // the server gave this page no live stream: say so, and never show the last values as live
+    state.events.close();
+    $("state").textContent = "not live";
+    $("state").className = "state fault";
+    $("reason").textContent = reason;
+    $("rate").textContent = "no updates";
+    $("stop").disabled = true;
+    for (const button of document.querySelectorAll(".param-actions button")) button.disabled = true;
+  }
+
   let frame = 0;
   function scheduleDraw() {
     if (!frame) frame = requestAnimationFrame(() => { frame = 0; drawTrends(); });
   }
 
   async function start() {
-    const session = await (await fetch("/api/session", {cache: "no-store"})).json();
+    const answer = await fetch("/api/session", {cache: "no-store"});
+    const session = await answer.json();
+    if (session.refused) throw new Error(`no session: ${session.refused}`);
     state.session = session;
     state.historyS = session.history;
     state.writable = session.mode !== "read-only";
@@ -360,8 +373,13 @@
       onUpdate({type: "end", status: snapshot.status, latency: snapshot.latency});
       return;
     }
-    state.events = new EventSource("/api/events");
-    state.events.onmessage = (event) => { onUpdate(JSON.parse(event.data)); scheduleDraw(); };
+    state.events = new EventSource(`/api/events?session=${encodeURIComponent(session.session)}`);
+    state.events.onmessage = (event) => {
+      const message = JSON.parse(event.data);
+      if (message.type === "refused") { refusedSlot(message.reason); return; }
+      onUpdate(message);
+      scheduleDraw();
+    };
     window.addEventListener("resize", () => {
       for (const chart of state.charts) chart.setSize({width: chartWidth(), height: chart.height});
     });
