@@ -46,6 +46,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="do not start the profile's Modbus TCP (HMI) server (never started with --fast)")
     parser.add_argument("--web", metavar="[HOST:]PORT", type=_web_address,
                         help="serve the web dashboard (default host: the profile's web.bind, else 127.0.0.1)")
+    parser.add_argument("--web-linger", metavar="SECONDS", type=float, default=None,
+                        help="after the run ends, keep serving the dashboard's final state and history "
+                             "read-only this long (default: the profile's web.linger, 5 s)")
 
 
 def _web_address(text: str) -> tuple[str | None, int]:
@@ -184,9 +187,13 @@ def _print_log_figure(log_path: str, profile) -> None:
 def _web_overrides(args: argparse.Namespace) -> dict | None:
     """``--web [HOST:]PORT`` as a profile override of the web section (created when the profile has none)."""
     if args.web is None:
+        if args.web_linger is not None:
+            raise ConfigError("--web-linger: expected --web [HOST:]PORT beside it (use the profile's web.linger "
+                              f"for a profile's own web section), found --web-linger {args.web_linger:g} alone")
         return None
     host, port = args.web
-    return {"web": {"port": port, **({"bind": host} if host is not None else {})}}
+    linger = {"linger": args.web_linger} if args.web_linger is not None else {}
+    return {"web": {"port": port, **({"bind": host} if host is not None else {}), **linger}}
 
 
 def _realtime_overrides(args: argparse.Namespace) -> dict | None:

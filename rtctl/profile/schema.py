@@ -197,6 +197,7 @@ class WebConfig:
     plot_rate: float = quantity("Hz", 250.0, minimum=1.0, maximum=10000.0, doc="trend points per second (every n-th cycle)")
     max_clients: int = number(8, minimum=1, maximum=64, doc="live pages served at once")
     max_clients_per_address: int = number(4, minimum=1, maximum=64, doc="live pages served at once to one client address")
+    linger: float = quantity("s", 5.0, minimum=0.0, maximum=3600.0, doc="after the run ends, how long the page keeps serving its final state and history (read-only)")
     write_timeout: float = quantity("s", 1.0, minimum=0.01, maximum=30.0, doc="longest wait for the scan to apply a change")
 
 

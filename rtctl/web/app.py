@@ -110,7 +110,7 @@ def build_app(hub: Hub, policy: AccessPolicy) -> Starlette:
                                 headers={"retry-after": str(max(1, round(refused.retry_after))),
                                          "cache-control": "no-store"})
         return JSONResponse({
-            "session": token, "mode": policy.mode, "write_refusal": policy.write_refusal,
+            "session": token, "run": hub.run, "linger": config.linger, "mode": policy.mode, "write_refusal": policy.write_refusal,
             "profile": setup["profile"], "controller": setup["controller"], "summary": setup["summary"],
             "period": setup["period"], "signals": setup["signals"], "params": setup["params"],
             "outputs": setup["outputs"], "refresh": config.refresh, "history": config.history,
@@ -128,7 +128,7 @@ def build_app(hub: Hub, policy: AccessPolicy) -> Starlette:
         if reason is not None:
             # a browser's EventSource cannot read the body of an error status: say it as an event, and
             # ask it not to come back for a minute (the page closes the stream on reading it)
-            refusal = json.dumps({"type": "refused", "reason": reason})
+            refusal = json.dumps({"type": "refused", "run": hub.run, "reason": reason})
             return _event_stream(iter([f"retry: 60000\ndata: {refusal}\n\n"]))
         subscriber = hub.subscribe(session, address)
         policy.sessions.page_opened(session)

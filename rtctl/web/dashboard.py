@@ -33,6 +33,7 @@ from __future__ import annotations
 import importlib.util
 import logging
 import os
+import secrets
 import threading
 import time
 from collections import deque
@@ -115,11 +116,13 @@ class WebDashboard:
         self._bridge: threading.Thread | None = None
         self._stopping = threading.Event()
         self._pending: list = []
+        self.run_id: str | None = None
 
     # -- housekeeper interface ------------------------------------------------------
     def start(self, executor) -> None:
         """Resolve the signals and parameters, start the web process and the bridge."""
         self._executor = executor
+        self.run_id = f"{time.strftime('%Y%m%dT%H%M%S')}-{secrets.token_hex(3)}"
         signals = self._resolve(executor)
         refreshes = max(1, int(self.config.refresh / executor.period_s))
         capacity = 1 << max(10, (RING_REFRESHES * refreshes - 1).bit_length())
@@ -160,7 +163,14 @@ class WebDashboard:
                 self._child.conn.send(("stop",))
             except (OSError, ValueError):
                 pass
-            self._child.finish()
+            if self.config.linger > 0:
+                self._say(f"the dashboard keeps the run's final state for {self.config.linger:g} s "
+                          "(read-only; web.linger, --web-linger)")
+            try:
+                self._child.finish(wait=self.config.linger + 5.0)
+            except KeyboardInterrupt:
+                self._child.kill()
+                raise
         if started:
             self._note(f"{len(self.applied)} changes applied, {len(self.refused)} writes refused")
 
@@ -202,7 +212,7 @@ class WebDashboard:
     def _setup(self, signals: list[dict], executor) -> dict:
         """Everything the web process needs to know, sent once."""
         return {
-            "config": self.config, "token": self.token, "profile": self.profile_name,
+            "config": self.config, "token": self.token, "run": self.run_id, "profile": self.profile_name,
             "controller": self.controller, "summary": executor.program.summary,
             "period": executor.period_s, "signals": signals, "columns": list(ROW_HEAD),
             "registers": self._registers,

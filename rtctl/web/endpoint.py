@@ -5,7 +5,11 @@ bridge (:class:`rtctl.web.dashboard.WebDashboard`); the set-up comes first on
 it, then the messages :mod:`rtctl.web.hub` describes.  The process binds the
 listening socket itself (port 0 picks a free one), answers ``("ready", port)``
 or ``("error", reason)``, and serves until the runtime sends ``("stop",)`` or
-the pipe closes.  Ctrl-C on the terminal is the runtime's: this process
+the pipe closes.  After the run's end it keeps serving the final state and
+the whole history, read-only, for ``web.linger`` seconds (at least
+:data:`END_GRACE`), so a page reloaded then shows how the run ended; a pipe
+that closes without ``stop`` (the runtime killed) is said to every page as
+"runtime gone".  Ctrl-C on the terminal is the runtime's: this process
 ignores SIGINT and ends when the runtime ends.
 """
 
@@ -26,8 +30,9 @@ from rtctl.web.security import AccessPolicy
 
 #: the web process runs at this lower CPU priority, as the HMI server does
 NICENESS = 10
-#: after the run's end, how long pages get to receive the final status, s
+#: after the run's end, the shortest time pages get to receive the final status, s
 END_GRACE = 0.5
+GONE = "the runtime ended without its final status (killed?): these are its last values"
 
 
 class _Server(uvicorn.Server):
@@ -60,9 +65,9 @@ async def _serve(setup: dict, conn: Connection, sock: socket.socket) -> None:
                                     lifespan="off", timeout_graceful_shutdown=1, ws="none"))
     loop = asyncio.get_running_loop()
 
-    def shut_down() -> None:
-        hub.end()
-        loop.call_later(END_GRACE, setattr, server, "should_exit", True)
+    def shut_down(gone: str | None = None) -> None:
+        hub.end(gone)
+        loop.call_later(max(END_GRACE, config.linger), setattr, server, "should_exit", True)
 
     def on_readable() -> None:
         try:
@@ -75,7 +80,7 @@ async def _serve(setup: dict, conn: Connection, sock: socket.socket) -> None:
                     return
         except (EOFError, OSError):
             loop.remove_reader(conn.fileno())
-            shut_down()
+            shut_down(GONE)
 
     loop.add_reader(conn.fileno(), on_readable)
     conn.send(("ready", port))

@@ -11,6 +11,11 @@ Fed by the runtime's bridge over one pipe (see :mod:`rtctl.web.endpoint`):
 ``("stop",)``
     the run ended: the last status has been sent.
 
+Every message to a page carries the run's id (``run``): a page opened on
+another run (a new ``rtctl run`` on the same port) reloads instead of mixing
+two runs' data.  When the runtime's pipe closes without ``stop`` the run is
+*gone* (killed): the pages are told so, not shown its last status as live.
+
 Each live page is a :class:`Subscriber` with a short queue; a page that
 falls behind loses its oldest updates (counted), never the server's time.
 """
@@ -101,7 +106,9 @@ class Hub:
         self.status: dict | None = None
         self.audit: deque[dict] = deque(maxlen=AUDIT_LENGTH)
         self.subscribers: set[Subscriber] = set()
+        self.run = setup["run"]
         self.ended = False
+        self.gone: str | None = None
         self.received = 0
         self._fresh: list[list[float]] = []
         self._latency_summary: dict = {}
@@ -129,14 +136,19 @@ class Hub:
         elif kind == "stop":
             self.end()
 
-    def end(self) -> None:
-        """The run is over: tell every page, then let the streams close."""
+    def end(self, gone: str | None = None) -> None:
+        """The run is over (``gone``: why it ended without its final status): tell every page."""
         if not self.ended:
             self.ended = True
-            final = json.dumps({"type": "end", "status": self.status, "latency": self._latency(force=True)})
+            self.gone = gone
+            final = self._final()
             for subscriber in self.subscribers:
                 subscriber.push(final)
                 subscriber.push(None)
+
+    def _final(self) -> str:
+        return json.dumps({"type": "end", "run": self.run, "status": self.status, "gone": self.gone,
+                           "latency": self._latency(force=True)})
 
     def _samples(self, payload: bytes, rows: int) -> None:
         if not rows:
@@ -160,7 +172,7 @@ class Hub:
         return self._latency_summary
 
     def _broadcast(self) -> None:
-        message = json.dumps({"type": "update", "samples": self.columns(self._fresh), "status": self.status,
+        message = json.dumps({"type": "update", "run": self.run, "samples": self.columns(self._fresh), "status": self.status,
                               "latency": self._latency(), "audit": list(self.audit)[-AUDIT_LIVE:]})
         self._fresh = []
         for subscriber in self.subscribers:
@@ -195,7 +207,7 @@ class Hub:
         """A new live page (after :meth:`slot_refusal` said None)."""
         subscriber = Subscriber(session, address)
         if self.ended:
-            subscriber.push(json.dumps({"type": "end", "status": self.status, "latency": self._latency(True)}))
+            subscriber.push(self._final())
             subscriber.push(None)
         self.subscribers.add(subscriber)
         return subscriber
@@ -205,8 +217,8 @@ class Hub:
 
     def snapshot(self) -> dict:
         """The history so far, the latest status and latency figures (a page's first load)."""
-        return {"samples": self.columns(self.history), "status": self.status, "latency": self._latency(True),
-                "audit": list(self.audit), "ended": self.ended}
+        return {"run": self.run, "samples": self.columns(self.history), "status": self.status,
+                "latency": self._latency(True), "audit": list(self.audit), "ended": self.ended, "gone": self.gone}
 
     async def change(self, values: dict, client: str) -> tuple[int, dict]:
         """Check ``{register name: engineering value}`` and have the scan apply it; (HTTP status, body)."""

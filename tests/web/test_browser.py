@@ -5,7 +5,9 @@ override in ``dashboard-override.yaml``: an hmi section naming the LQR's
 online parameters, the trend signals).  The test watches the trend move and
 the state read "active", changes a gain and sees it applied, sees an
 out-of-range value refused with its reason, applies a group, presses Stop and
-sees the run end on its safe outputs (exit code 0).
+sees the run end on its safe outputs (exit code 0), reloads the page after
+the end and still sees how the run ended (``--web-linger``).  A second run
+kills the web process and sees the page turn to "no data" with Stop disabled.
 
 ``RTCTL_DASHBOARD_SCREENSHOT=docs/dashboard.png`` saves the page's screenshot
 (the one in the README).
@@ -14,7 +16,9 @@ sees the run end on its safe outputs (exit code 0).
 from __future__ import annotations
 
 import json
+import os
 import re
+import signal
 
 import pytest
 
@@ -27,11 +31,15 @@ pytestmark = pytest.mark.skipif(browser_missing() is not None, reason=str(browse
 WAIT = 30.0
 
 
+#: after the run's end the page keeps its final state this long (the test reloads it then), s
+LINGER = 8.0
+
+
 @pytest.fixture
 def session(tmp_path):
     user_data = profile_dir()
     driver = start_browser(user_data)       # first: its start-up is the heaviest load on the machine
-    run = DashboardRun(tmp_path)
+    run = DashboardRun(tmp_path, extra=("--web-linger", f"{LINGER:g}"))
     try:
         wait_until_served(run.url + "api/session", run.process)
         yield run, driver
@@ -62,9 +70,17 @@ class _Wait:
             self.wait.until(predicate)
         except TimeoutException:
             stdout, stderr = self.run.output()
-            page = self.driver.execute_script("return document.body.innerText;")
+            page = self.driver.execute_script(
+                "return document.body.innerText + '\\ndisabled: ' + "
+                "[...document.querySelectorAll('button:disabled')].map(b => b.id).join(' ');")
             raise AssertionError(f"timed out waiting for {what}; exit code {self.run.process.poll()}\n"
                                  f"page:\n{page[:1500]}\nrun stdout:\n{stdout[-1500:]}\nrun stderr:\n{stderr[-1500:]}")
+
+
+def _press(wait: _Wait, driver, element_id: str) -> None:
+    """Click a button once it is enabled (the page disables Stop and Apply while its feed is stale)."""
+    wait.until(lambda d: d.find_element("id", element_id).is_enabled(), f"{element_id} enabled")
+    driver.find_element("id", element_id).click()
 
 
 def _cycle(driver) -> int:
@@ -114,7 +130,7 @@ def test_a_technician_watches_tunes_and_stops_the_run(session):
     field = driver.find_element("id", "param-input-k_pendulum")
     field.clear()
     field.send_keys("140")
-    driver.find_element("id", "param-apply-k_pendulum").click()
+    _press(wait, driver, "param-apply-k_pendulum")
     wait.until(lambda d: _text(d, "param-result-k_pendulum").startswith("applied at cycle"))
     assert "130.56 → 140" in _text(driver, "param-result-k_pendulum")
     wait.until(lambda d: _text(d, "param-value-k_pendulum") == "140")
@@ -122,7 +138,7 @@ def test_a_technician_watches_tunes_and_stops_the_run(session):
     # an out-of-range value is refused with its reason, and changes nothing
     field.clear()
     field.send_keys("1000")
-    driver.find_element("id", "param-apply-k_pendulum").click()
+    _press(wait, driver, "param-apply-k_pendulum")
     wait.until(lambda d: _text(d, "param-result-k_pendulum").startswith("refused"))
     assert "1000 above the maximum 500" in _text(driver, "param-result-k_pendulum")
     assert _text(driver, "param-value-k_pendulum") == "140"
@@ -132,7 +148,7 @@ def test_a_technician_watches_tunes_and_stops_the_run(session):
         box = driver.find_element("id", f"param-input-{name}")
         box.clear()
         box.send_keys(value)
-    driver.find_element("id", "param-apply-arm").click()
+    _press(wait, driver, "param-apply-arm")
     wait.until(lambda d: _text(d, "param-result-arm").startswith("applied at cycle"))
     assert re.search(r"k_arm -6\.21 → -5, k_arm_rate -4\.22 → -3\.5", _text(driver, "param-result-arm"))
     wait.until(lambda d: "refused" in _text(d, "audit") and "applied" in _text(d, "audit"))
@@ -143,12 +159,23 @@ def test_a_technician_watches_tunes_and_stops_the_run(session):
         driver.save_screenshot(str(target))
 
     # Stop: a normal stop; the page shows the safe outputs and the run exits 0
-    driver.find_element("id", "stop").click()
+    _press(wait, driver, "stop")
     wait.until(lambda d: _text(d, "state") == "stopped")
     assert "stop from the web dashboard (127.0.0.1:" in _text(driver, "reason")
     assert float(_text(driver, "output-voltage")) == 0.0
     assert "safe outputs" in _text(driver, "outputs-note")
-    assert run.process.wait(WAIT) == 0
+    wait.until(lambda d: "ended stopped" in _text(d, "verdict"), "the verdict line")
+    assert _text(driver, "stop") and not driver.find_element("id", "stop").is_enabled()
+
+    # reloaded after the end (within --web-linger): the verdict, the last values and the history, read-only
+    run_id = driver.execute_script("return fetch('/api/history').then(r => r.json()).then(j => j.run);")
+    driver.refresh()
+    wait.until(lambda d: _text(d, "state") == "stopped" and "ended stopped" in _text(d, "verdict"), "the reload")
+    assert run_id in _text(driver, "verdict") and "stop from the web dashboard" in _text(driver, "verdict")
+    assert float(_text(driver, "output-voltage")) == 0.0 and _text(driver, "value-pendulum_angle") != "–"
+    assert not driver.find_element("id", "stop").is_enabled()
+    assert not driver.find_element("id", "param-apply-k_pendulum").is_enabled()
+    assert run.process.wait(WAIT + LINGER) == 0
 
     stdout, stderr = run.output()
     assert "outputs left at the safe state: voltage=0" in stdout
@@ -160,3 +187,38 @@ def test_a_technician_watches_tunes_and_stops_the_run(session):
     assert "k_pendulum: 1000 above the maximum 500" in stderr
     assert re.search(r"k_arm -6\.21 -> -5, k_arm_rate -4\.22 -> -3\.5", stderr)
     assert "rtctl run: web: 2 changes applied, 1 writes refused" in stderr
+
+
+def _web_process(run) -> int:
+    """The pid of the run's web process (``python -m rtctl.web.endpoint``, a child of ``rtctl run``)."""
+    for task in os.listdir(f"/proc/{run.process.pid}/task"):
+        with open(f"/proc/{run.process.pid}/task/{task}/children") as children:
+            for pid in children.read().split():
+                with open(f"/proc/{pid}/cmdline", "rb") as cmdline:
+                    if b"rtctl.web.endpoint" in cmdline.read():
+                        return int(pid)
+    raise AssertionError("no web process among the run's children")
+
+
+def test_a_dead_feed_never_looks_live(session):
+    """The web process killed: the page says "no data" (not "active"), and Stop and Apply are disabled."""
+    run, driver = session
+    wait = _Wait(driver, run)
+    driver.get(run.url)
+    wait.until(lambda d: _text(d, "state") == "active" and driver.find_element("id", "stop").is_enabled())
+    wait.until(lambda d: _text(d, "age").startswith("updated"))
+    driver.execute_script("""
+      window.noDataAt = null;
+      new MutationObserver(() => {
+        if (window.noDataAt === null && document.getElementById('state').textContent === 'no data')
+          window.noDataAt = performance.now();
+      }).observe(document.getElementById('state'), {childList: true, characterData: true, subtree: true});""")
+    killed_at = driver.execute_script("return performance.now();")
+    os.kill(_web_process(run), signal.SIGKILL)
+    wait.until(lambda d: _text(d, "state") == "no data", "no data after the web process was killed")
+    assert "not live" in _text(driver, "reason") and "updated" in _text(driver, "age")
+    assert not driver.find_element("id", "stop").is_enabled()
+    assert not driver.find_element("id", "param-apply-k_pendulum").is_enabled()
+    delay = driver.execute_script("return window.noDataAt;") - killed_at
+    print(f"\nweb process killed -> page shows 'no data' after {delay:.0f} ms (goal: under 1000 ms)")
+    assert run.process.poll() is None          # the run goes on without its dashboard

@@ -35,7 +35,7 @@ def profile():
 
 
 def _dashboard(profile, audit=None, **web) -> WebDashboard:
-    return WebDashboard(WebConfig(port=0, refresh=0.02, **web), profile, "test", audit=audit)
+    return WebDashboard(WebConfig(port=0, refresh=0.02, **{"linger": 0.0, **web}), profile, "test", audit=audit)
 
 
 class Page:
@@ -349,3 +349,52 @@ def test_a_wildcard_bind_needs_web_hosts(profile):
     assert "\n" not in message and "web.bind: 0.0.0.0" in message and "expected web.hosts" in message
     assert message.startswith(str(profile.path))
     assert _dashboard(profile, bind="0.0.0.0", token="t", hosts=("rig-7.plant",)).params
+
+
+def test_after_the_end_the_final_state_and_history_are_served_read_only(profile):
+    """web.linger: a page loaded after the run's end gets its run id, final status and whole history."""
+    dashboard = _dashboard(profile, linger=30.0)
+    with Run([dashboard], profile=profile) as run:
+        page = Page(dashboard)
+        wait_for(lambda: page.http.get("/api/history").json()["status"]["state"] == "active", what="active")
+        run.executor.request_stop("test: end of the run")
+        wait_for(lambda: page.http.get("/api/history").json()["ended"], what="the end")
+        late = Page(dashboard)                          # a reload after the end
+        snapshot = late.http.get("/api/history").json()
+        assert late.session["run"] == snapshot["run"] == dashboard.run_id and late.session["linger"] == 30.0
+        assert snapshot["status"]["state"] == "stopped" and snapshot["status"]["stop"] == "test: end of the run"
+        assert snapshot["gone"] is None and len(snapshot["samples"]["t"]) > 10
+        assert snapshot["status"]["outputs"] == {"voltage": 0.0}
+        with late.events() as events:
+            final = _next_event(events.iter_lines())
+        assert final["type"] == "end" and final["run"] == dashboard.run_id
+        refused = late.post("/api/params", {"values": {"gain": 3.0}})
+        assert refused.status_code == 409 and "nothing changed" in refused.json()["refused"]
+        dashboard._child.kill()                         # the test need not wait out the linger
+        late.close()
+        page.close()
+
+
+def test_a_killed_runtime_is_said_as_gone_not_shown_as_live(tmp_path):
+    """The runtime SIGKILLed: its web process tells every page the runtime is gone, and still serves the rest."""
+    from tests.web.browser import DashboardRun, wait_until_served
+
+    run = DashboardRun(tmp_path, extra=("--web-linger", "20"))
+    try:
+        wait_until_served(run.url + "static/dashboard.css", run.process)
+        http = httpx.Client(base_url=run.url, timeout=10)
+        wait_for(lambda: (http.get("/api/history").json()["status"] or {}).get("state") == "active", what="active")
+        before = http.get("/api/history").json()
+        web = next(int(pid) for task in os.listdir(f"/proc/{run.process.pid}/task")
+                   for pid in open(f"/proc/{run.process.pid}/task/{task}/children").read().split()
+                   if b"rtctl.web.endpoint" in open(f"/proc/{pid}/cmdline", "rb").read())
+        os.kill(run.process.pid, signal.SIGKILL)
+        run.process.wait(10)
+        wait_for(lambda: http.get("/api/history").json()["ended"], what="the web process to see the end")
+        after = http.get("/api/history").json()
+        assert after["gone"].startswith("the runtime ended without its final status")
+        assert after["run"] == before["run"] and len(after["samples"]["t"]) >= len(before["samples"]["t"])
+        http.close()
+        os.kill(web, signal.SIGKILL)                    # the test need not wait out the linger
+    finally:
+        run.close()

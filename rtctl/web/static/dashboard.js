@@ -7,7 +7,10 @@
   const state = {
     session: null, charts: [], histogram: null, t: [], values: [], paused: false, windowS: 10,
     historyS: 120, ended: false, messages: [], events: null, writable: false, latest: null,
+    lastUpdate: 0, stale: false, leaving: false,
   };
+  // no update for this long (and at least 3 refresh intervals): the page says "no data", never "active"
+  const STALE_MS = 700;
 
   function fmt(v, digits = 5) {
     if (v === null || v === undefined || Number.isNaN(v)) return "–";
@@ -183,7 +186,7 @@
       : status.state === "stopped" ? `stopped: ${status.stop}` : "";
     $("cycle").textContent = status.cycle.toLocaleString("en");
     $("time").textContent = `${status.t.toFixed(3)} s`;
-    $("stop").disabled = !(state.writable && status.state === "active" && !state.ended);
+    setControls(status.state === "active");
 
     const h = status.histograms, c = status.counters;
     const cells = {
@@ -259,6 +262,13 @@
     }
   }
 
+  function setControls(active) {
+    // Stop and Apply only while the run is active, its updates are fresh, and the page may write
+    const enabled = state.writable && active && !state.ended && !state.stale && !state.leaving;
+    $("stop").disabled = !enabled;
+    for (const button of document.querySelectorAll(".param-actions button")) button.disabled = !enabled;
+  }
+
   async function post(path, body) {
     const headers = {"Content-Type": "application/json", "X-Rtctl-Session": state.session.session};
     const token = $("token").value.trim();
@@ -311,7 +321,13 @@
 
   // -- the stream -------------------------------------------------------------------------------
   function onUpdate(message) {
+    if (message.run && message.run !== state.session.run) { otherRun(message.run); return; }
     const now = performance.now();
+    state.lastUpdate = now;
+    if (state.stale) {
+      state.stale = false;
+      document.body.classList.remove("stale");
+    }
     state.messages.push(now);
     while (state.messages.length && state.messages[0] < now - 2000) state.messages.shift();
     $("rate").textContent = `${(state.messages.length / 2).toFixed(0)} updates/s`;
@@ -322,20 +338,73 @@
       state.ended = true;
       if (state.events) state.events.close();
       $("rate").textContent = "run ended";
-      $("stop").disabled = true;
-      for (const button of document.querySelectorAll(".param-actions button")) button.disabled = true;
+      setControls(false);
+      showVerdict(message.status, message.gone);
     }
+  }
+
+  function showVerdict(status, gone) {
+    const verdict = $("verdict");
+    verdict.hidden = false;
+    if (gone) {
+      $("state").textContent = "runtime gone";
+      $("state").className = "state gone";
+      verdict.textContent = gone;
+      return;
+    }
+    if (!status) { verdict.textContent = "the run ended before its first status"; return; }
+    const why = status.state === "fault" ? `fault: ${status.fault}` : status.stop ? status.stop : status.state;
+    verdict.textContent = `run ${state.session.run} ended ${status.state} at cycle ${status.cycle} ` +
+      `(t = ${status.t.toFixed(3)} s, ${status.counters.overruns} overruns): ${why}. ` +
+      "Final values below; the page is read-only.";
+  }
+
+  function watchFreshness() {
+    // the age of the last update, and "no data" when the feed stops (web process or runtime gone)
+    const age = performance.now() - state.lastUpdate;
+    const label = $("age");
+    if (state.ended) {
+      label.textContent = "final state";
+      label.className = "age";
+      return;
+    }
+    label.textContent = state.lastUpdate ? `updated ${(age / 1000).toFixed(1)} s ago` : "no update yet";
+    const limit = Math.max(STALE_MS, 3000 * state.session.refresh);
+    if (age > limit && !state.stale && !state.leaving) {
+      state.stale = true;
+      document.body.classList.add("stale");
+      $("state").textContent = "no data";
+      $("state").className = "state stale";
+      $("reason").className = "reason fault";
+      $("reason").textContent = "no update from the runtime: it or its dashboard is gone; " +
+        "the values shown are the last received, not live";
+      $("rate").textContent = "no data";
+      setControls(false);
+    }
+    label.className = state.stale ? "age stale" : "age";
+  }
+
+  function otherRun(run) {
+    // this address now serves another run: never mix its data into this page's; load it afresh
+    if (state.leaving) return;
+    state.leaving = true;
+    if (state.events) state.events.close();
+    setControls(false);
+    $("state").textContent = "another run";
+    $("state").className = "state stale";
+    $("reason").textContent = `this address now serves run ${run} (this page showed ${state.session.run}): reloading`;
+    setTimeout(() => window.location.reload(), 1000);
   }
 
   function refusedSlot(reason) {
     // the server gave this page no live stream: say so, and never show the last values as live
     state.events.close();
+    state.leaving = true;
+    setControls(false);
     $("state").textContent = "not live";
     $("state").className = "state fault";
     $("reason").textContent = reason;
     $("rate").textContent = "no updates";
-    $("stop").disabled = true;
-    for (const button of document.querySelectorAll(".param-actions button")) button.disabled = true;
   }
 
   let frame = 0;
@@ -370,12 +439,16 @@
     showAudit(snapshot.audit);
     drawTrends();
     if (snapshot.ended) {
-      onUpdate({type: "end", status: snapshot.status, latency: snapshot.latency});
+      onUpdate({type: "end", run: snapshot.run, status: snapshot.status, latency: snapshot.latency,
+                gone: snapshot.gone});
       return;
     }
+    state.lastUpdate = performance.now();
+    setInterval(watchFreshness, 100);
     state.events = new EventSource(`/api/events?session=${encodeURIComponent(session.session)}`);
     state.events.onmessage = (event) => {
       const message = JSON.parse(event.data);
+      if (message.run && message.run !== session.run) { otherRun(message.run); return; }
       if (message.type === "refused") { refusedSlot(message.reason); return; }
       onUpdate(message);
       scheduleDraw();
