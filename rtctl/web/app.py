@@ -5,6 +5,8 @@
 ``GET /api/session``        a per-session token, the access mode, signals, parameters
                             (429 when one address asks too fast)
 ``GET /api/history``        the trend history so far, the status, the latency figures
+``GET /api/trend.csv``      the trend history as CSV (units in the header, the run id);
+                            ``?from=T0&to=T1`` a window of scan time, s
 ``GET /api/events?session`` server-sent events: one update per ``web.refresh`` (samples
                             since the last, status, latency, audit), ``end`` at the stop;
                             a page refused a live slot gets one ``refused`` event saying why
@@ -22,6 +24,7 @@ origin's scripts and no framing (no stop button inside someone else's page).
 from __future__ import annotations
 
 import json
+import re
 from importlib.resources import files
 
 from starlette.applications import Starlette
@@ -30,6 +33,7 @@ from starlette.responses import FileResponse, JSONResponse, PlainTextResponse, R
 from starlette.routing import Mount, Route
 from starlette.staticfiles import StaticFiles
 
+from rtctl.web.export import trend_csv
 from rtctl.web.hub import Hub
 from rtctl.web.security import AccessPolicy
 from rtctl.web.sessions import SessionRefused
@@ -119,6 +123,20 @@ def build_app(hub: Hub, policy: AccessPolicy) -> Starlette:
     async def history(request: Request) -> Response:
         return JSONResponse(hub.snapshot(), headers={"cache-control": "no-store"})
 
+    async def trend(request: Request) -> Response:
+        window = None
+        if "from" in request.query_params or "to" in request.query_params:
+            try:
+                window = (float(request.query_params.get("from", "-inf")),
+                          float(request.query_params.get("to", "inf")))
+            except ValueError:
+                return PlainTextResponse("expected ?from=T0&to=T1 in seconds of scan time\n", status_code=400)
+        text = trend_csv(list(hub.history), hub.signals, hub.run, setup, window, 1.0 / (setup["period"] * hub.stride))
+        stem = re.sub(r"[^A-Za-z0-9._-]", "_", f"rtctl-{setup['profile']}-{hub.run}")
+        name = f"{stem}{'' if window is None else '-window'}.csv"
+        return Response(text, media_type="text/csv; charset=utf-8",
+                        headers={"cache-control": "no-store", "content-disposition": f'attachment; filename="{name}"'})
+
     async def events(request: Request) -> Response:
         session, address = request.query_params.get("session", ""), _address(request.scope)
         if not policy.sessions.valid(session, address):
@@ -182,6 +200,7 @@ def build_app(hub: Hub, policy: AccessPolicy) -> Starlette:
         Route("/", index),
         Route("/api/session", session),
         Route("/api/history", history),
+        Route("/api/trend.csv", trend),
         Route("/api/events", events),
         Route("/api/params", params, methods=["POST"]),
         Route("/api/stop", stop, methods=["POST"]),

@@ -45,6 +45,7 @@ from rtctl.profile.schema import Profile, WebConfig
 from rtctl.scan.child_process import ChildProcess
 from rtctl.scan.lifecycle import State
 from rtctl.web.address import url_host
+from rtctl.web.display import display_of
 from rtctl.web.feed import ROW_HEAD, FeedRing
 from rtctl.web.logsafe import printable
 from rtctl.web.security import AccessPolicy, wildcard_refusal
@@ -101,6 +102,7 @@ class WebDashboard:
         self.map = RegisterMap(registers, where=f"{self.where}: hmi.registers")
         self.params = tuple(r for r in self.map.holding if r.config.writable)
         self.profile_name = profile.name
+        self._profile = profile
         self._registers = registers
         self._units = {c.name: c.unit for c in (*profile.io.inputs, *profile.io.outputs)}
         self.controller = controller
@@ -199,8 +201,12 @@ class WebDashboard:
                 raise ConfigError(f"{self.where}: web.signals: expected one of {known}; found {source!r}")
             names, values = sources[kind]
             slots.append((values, names.index(name)))
-            signals.append({"source": source, "name": name, "kind": kind,
-                            "unit": self._units.get(name, "1") if kind != "trace" else "1"})
+            unit = self._units.get(name, "1") if kind != "trace" else "1"
+            try:
+                display = display_of(source, kind, name, unit, self._profile)
+            except ValueError as exc:
+                raise ConfigError(f"{self.where}: status: {source}: display_unit: expected {exc}") from None
+            signals.append({"source": source, "name": name, "kind": kind, "si_unit": unit, **display})
         parameters = program.parameters()
         missing = [r.config.name for r in self.params if r.target not in parameters]
         if missing:

@@ -32,6 +32,7 @@ from collections import deque
 import numpy as np
 
 from rtctl.hmi.register_map import RegisterMap, WriteRefused
+from rtctl.web.display import shown
 from rtctl.web.latency import LatencyDistribution
 from rtctl.web.logsafe import printable
 
@@ -157,7 +158,8 @@ class Hub:
         self.received += rows
         self.latency.add(block[:, 2])
         kept = block[block[:, 0] % self.stride == 0]
-        columns = np.concatenate((np.round(kept[:, 1:2], 6), kept[:, 4:]), axis=1)   # t to the µs
+        signals = [shown(kept[:, 4 + i], display) for i, display in enumerate(self.signals)]
+        columns = np.column_stack([np.round(kept[:, 1], 6), *signals])     # t to the µs, signals as displayed
         rows_kept = columns.tolist()
         self.history.extend(rows_kept)
         self._fresh.extend(rows_kept)

@@ -88,7 +88,7 @@ def _cycle(driver) -> int:
 
 
 def _chart_pixels(driver) -> str:
-    return driver.execute_script("return document.querySelector('#chart-pendulum_angle canvas').toDataURL();")
+    return driver.execute_script("return document.querySelector('#chart-input-pendulum_angle canvas').toDataURL();")
 
 
 def test_a_technician_watches_tunes_and_stops_the_run(session):
@@ -100,11 +100,22 @@ def test_a_technician_watches_tunes_and_stops_the_run(session):
 
     # the state reads "active" and the trend moves: the cycle counter, the latest value and the chart's pixels
     wait.until(lambda d: _text(d, "state") == "active")
-    wait.until(lambda d: _text(d, "value-pendulum_angle") not in ("", "–"))
+    wait.until(lambda d: _text(d, "value-input-pendulum_angle") not in ("", "–"))
     cycle, pixels = _cycle(driver), _chart_pixels(driver)
     wait.until(lambda d: _cycle(d) > cycle + 500 and _chart_pixels(d) != pixels)
-    angle = float(_text(driver, "value-pendulum_angle"))
-    assert 2.6 < angle < 3.7, angle          # rad, 0 hanging, π upright: balancing near upright
+    # shown as the profile's status: entry says: θ from upright, in degrees, wrapped into ±180°
+    angle = float(_text(driver, "value-input-pendulum_angle"))
+    assert -30 < angle < 30, angle           # balancing near upright
+    assert _text(driver, "label-input-pendulum_angle").startswith("θ [deg]")
+    assert _text(driver, "value-trace-mode") in ("swing-up", "balance")      # a code by its name
+    assert _text(driver, "label-output-voltage").startswith("u [V]")
+    # the trend as CSV, as the page's "CSV: all" button downloads it: units in the header, the run id
+    exported = driver.execute_script("return fetch('/api/trend.csv').then(r => r.text());").splitlines()
+    run_id = driver.execute_script("return fetch('/api/history').then(r => r.json()).then(j => j.run);")
+    assert exported[0].endswith(f"run {run_id}") and exported[3].startswith("t [s],θ [deg] (input:pendulum_angle)")
+    assert "mode (trace:mode; 0 swing-up, 1 balance, 2 fallen)" in exported[3]
+    last = exported[-1].split(",")
+    assert len(last) == 5 and -30 < float(last[1]) < 30
     assert _text(driver, "stat-cycles") != "0" and "µs" in _text(driver, "stats")
 
     # pause holds the picture while the run goes on; a drag across a chart zooms in (and pauses);
@@ -116,7 +127,7 @@ def test_a_technician_watches_tunes_and_stops_the_run(session):
     assert _chart_pixels(driver) == held and _text(driver, "pause") == "Resume"
     pause.click()
     wait.until(lambda d: _chart_pixels(d) != held)
-    over = driver.find_element("css selector", "#chart-pendulum_angle .u-over")
+    over = driver.find_element("css selector", "#chart-input-pendulum_angle .u-over")
     ActionChains(driver).move_to_element_with_offset(over, -over.size["width"] // 4, 0).click_and_hold() \
         .move_by_offset(over.size["width"] // 4, 0).release().perform()
     wait.until(lambda d: _text(d, "pause") == "Resume")
@@ -168,11 +179,10 @@ def test_a_technician_watches_tunes_and_stops_the_run(session):
     assert _text(driver, "stop") and not driver.find_element("id", "stop").is_enabled()
 
     # reloaded after the end (within --web-linger): the verdict, the last values and the history, read-only
-    run_id = driver.execute_script("return fetch('/api/history').then(r => r.json()).then(j => j.run);")
     driver.refresh()
     wait.until(lambda d: _text(d, "state") == "stopped" and "ended stopped" in _text(d, "verdict"), "the reload")
     assert run_id in _text(driver, "verdict") and "stop from the web dashboard" in _text(driver, "verdict")
-    assert float(_text(driver, "output-voltage")) == 0.0 and _text(driver, "value-pendulum_angle") != "–"
+    assert float(_text(driver, "output-voltage")) == 0.0 and _text(driver, "value-input-pendulum_angle") != "–"
     assert not driver.find_element("id", "stop").is_enabled()
     assert not driver.find_element("id", "param-apply-k_pendulum").is_enabled()
     assert run.process.wait(WAIT + LINGER) == 0

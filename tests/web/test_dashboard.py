@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import io
 import json
+import math
 import os
 import re
 import signal
@@ -398,3 +399,22 @@ def test_a_killed_runtime_is_said_as_gone_not_shown_as_live(tmp_path):
         os.kill(web, signal.SIGKILL)                    # the test need not wait out the linger
     finally:
         run.close()
+
+
+def test_the_trend_exports_as_csv_with_units_and_the_run_id(live):
+    run, dashboard, page = live
+    wait_for(lambda: len(page.http.get("/api/history").json()["samples"]["t"]) > 20, what="some history")
+    response = page.http.get("/api/trend.csv")
+    assert response.status_code == 200 and response.headers["content-type"].startswith("text/csv")
+    assert f'{page.session["run"]}.csv"' in response.headers["content-disposition"]
+    lines = response.text.splitlines()
+    assert lines[0] == f"# rtctl dashboard trend export, run {page.session['run']}"
+    header = lines[3].split(",")
+    assert header[0] == "t [s]" and "arm_angle [rad] (input:arm_angle)" in header
+    assert "voltage [V] (output:voltage)" in header
+    rows = [[float(cell) if cell else math.nan for cell in line.split(",")] for line in lines[4:]]
+    assert len(rows) > 20 and all(len(row) == len(header) for row in rows)
+    t0, t1 = rows[5][0], rows[15][0]
+    window = page.http.get("/api/trend.csv", params={"from": t0, "to": t1}).text.splitlines()[4:]
+    assert [float(line.split(",")[0]) for line in window] == [row[0] for row in rows[5:16]]
+    assert page.http.get("/api/trend.csv", params={"from": "x"}).status_code == 400

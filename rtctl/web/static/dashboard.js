@@ -20,6 +20,15 @@
     return Number(v.toPrecision(digits)).toString();
   }
   const us = (ns) => (ns === null || ns === undefined ? null : ns / 1e3);
+  // element ids of a trend signal: its kind and name (an output and a trace may share a name)
+  const signalId = (signal) => `${signal.kind}-${signal.name}`;
+
+  function shownValue(signal, v) {
+    // a code signal (region, mode) by its name from the profile's status: entry, else the number
+    if (!signal.names.length || v === null || v === undefined || Number.isNaN(v)) return fmt(v);
+    const code = Math.round(v);
+    return code >= 0 && code < signal.names.length ? signal.names[code] : fmt(v);
+  }
 
   function element(tag, attrs = {}, ...children) {
     const e = document.createElement(tag);
@@ -40,10 +49,15 @@
     host.textContent = "";
     state.values = signals.map(() => []);
     state.charts = signals.map((signal, i) => {
-      const box = element("div", {class: "chart", id: `chart-${signal.name}`});
+      const box = element("div", {class: "chart", id: `chart-${signalId(signal)}`});
+      const unit = signal.names.length ? "" : ` [${signal.unit}]`;
       const head = element("div", {class: "chart-head"},
-        element("span", {}, `${signal.source}  [${signal.unit}]`),
-        element("span", {class: "value", id: `value-${signal.name}`}, "–"));
+        element("span", {class: "label", id: `label-${signalId(signal)}`}, `${signal.label}${unit}`,
+          element("span", {class: "source"}, `  ${signal.source}`)),
+        element("span", {class: "value", id: `value-${signalId(signal)}`}, "–"));
+      const yValues = signal.names.length
+        ? (u, ticks) => ticks.map((v) => (Number.isInteger(v) ? shownValue(signal, v) : ""))
+        : (u, ticks) => ticks.map((v) => fmt(v, 4));
       box.append(head);
       host.append(box);
       const plot = new uPlot({
@@ -53,7 +67,8 @@
         cursor: {drag: {x: true, y: false, setScale: false}, sync: {key: "rtctl"}},
         series: [{label: "t"}, {label: signal.name, stroke: COLORS[i % COLORS.length], width: 1.5,
                                 spanGaps: false}],
-        axes: [{size: 28, values: (u, ticks) => ticks.map((v) => `${fmt(v, 4)} s`)}, {size: 64}],
+        axes: [{size: 28, values: (u, ticks) => ticks.map((v) => `${fmt(v, 4)} s`)},
+               {size: 72, values: yValues, label: signal.names.length ? "" : signal.unit, labelSize: 14}],
         hooks: {setSelect: [zoomed]},
       }, [[], []], box);
       plot.over.addEventListener("dblclick", () => setPaused(false));
@@ -105,12 +120,29 @@
     if (!t.length) return;
     const last = t.length - 1;
     state.session.signals.forEach((signal, i) => {
-      $(`value-${signal.name}`).textContent = fmt(state.values[i][last]);
+      $(`value-${signalId(signal)}`).textContent = shownValue(signal, state.values[i][last]);
     });
     if (state.paused) return;
     const from = state.windowS > 0 ? firstIndexAtOrAfter(t, t[last] - state.windowS) : 0;
     const x = t.slice(from);
     state.charts.forEach((chart, i) => chart.setData([x, state.values[i].slice(from)]));
+  }
+
+  function download(query) {
+    const link = element("a", {href: `/api/trend.csv${query}`, download: ""});
+    document.body.append(link);
+    link.click();
+    link.remove();
+  }
+
+  function visibleWindow() {
+    // the x range the charts show: the zoomed or paused range, else the live window
+    const scale = state.charts.length ? state.charts[0].scales.x : null;
+    if (scale && scale.min !== null && scale.max !== null && scale.min !== undefined) {
+      return `?from=${scale.min}&to=${scale.max}`;
+    }
+    const t = state.t;
+    return t.length ? `?from=${t[t.length - 1] - state.windowS}&to=${t[t.length - 1]}` : "";
   }
 
   // -- latency histogram ----------------------------------------------------------------
@@ -428,6 +460,8 @@
     $("token").hidden = session.mode !== "token";
     $("stop").addEventListener("click", stop);
     $("pause").addEventListener("click", () => setPaused(!state.paused));
+    $("csv-window").addEventListener("click", () => download(visibleWindow()));
+    $("csv-all").addEventListener("click", () => download(""));
     $("window").addEventListener("change", (e) => { state.windowS = Number(e.target.value); setPaused(false); });
     buildCharts(session.signals);
     buildTables(session.outputs);
