@@ -31,7 +31,7 @@ from collections import deque
 
 import numpy as np
 
-from rtctl.hmi.register_map import RegisterMap, WriteRefused
+from rtctl.hmi.register_map import ILLEGAL_VALUE, RegisterMap, WriteRefused
 from rtctl.web.display import shown
 from rtctl.web.latency import LatencyDistribution
 from rtctl.web.logsafe import printable
@@ -46,6 +46,10 @@ MAX_PENDING_WRITES = 4
 MIN_WRITE_INTERVAL = 0.02
 #: shortest time between two refusal reports to the runtime's audit log, s (the rest are counted)
 REFUSAL_REPORT_INTERVAL = 0.5
+#: register types whose word holds whole raw numbers only
+INTEGER_WORDS = ("int16", "uint16", "int32", "uint32")
+#: how far from a whole raw number a value may be (relative) and still count as exact (float noise)
+WHOLE_WORD_TOLERANCE = 1e-9
 #: audit entries kept for a page's first load, and sent with every update
 AUDIT_LENGTH = 50
 AUDIT_LIVE = 10
@@ -226,12 +230,29 @@ class Hub:
         """Check ``{register name: engineering value}`` and have the scan apply it; (HTTP status, body)."""
         described = printable(", ".join(f"{name}={value:g}" for name, value in values.items()))
         try:
+            self._check_whole_words(values)
             changes = self.map.decode_values(values)
         except WriteRefused as refused:
             return self.refuse(client, 422, refused.reason, f"set {described}")
         status, result = await self._forward(("write",), changes, client)
         self._record(client, f"set {described}", result)
         return status, result
+
+    def _check_whole_words(self, values: dict) -> None:
+        """Refuse a value an integer word cannot hold exactly (1.5 into a word of scale 1), never round it."""
+        by_name = {r.config.name: r.config for r in self.map.holding}
+        for name, value in values.items():
+            c = by_name.get(name)
+            if c is None or c.type not in INTEGER_WORDS or not math.isfinite(value):
+                continue
+            raw = (value - c.offset) / c.scale
+            nearest = round(raw)
+            if abs(raw - nearest) > WHOLE_WORD_TOLERANCE * max(1.0, abs(raw)):
+                low, high = math.floor(raw), math.ceil(raw)
+                unit = f" {c.unit}" if c.unit and c.unit != "1" else ""
+                raise WriteRefused(ILLEGAL_VALUE, f"{name}: {value:g}{unit} is raw {raw:.6g}, not a whole {c.type} word "
+                                      f"(steps of {c.scale:g}{unit}): nearest {low * c.scale + c.offset:g} or "
+                                      f"{high * c.scale + c.offset:g}{unit}; nothing changed")
 
     async def stop(self, client: str) -> tuple[int, dict]:
         """Ask the runtime for a normal stop (safe outputs)."""

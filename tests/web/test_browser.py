@@ -159,9 +159,9 @@ def test_a_technician_watches_tunes_and_stops_the_run(session):
         box = driver.find_element("id", f"param-input-{name}")
         box.clear()
         box.send_keys(value)
-    _press(wait, driver, "param-apply-arm")
-    wait.until(lambda d: _text(d, "param-result-arm").startswith("applied at cycle"))
-    assert re.search(r"k_arm -6\.21 → -5, k_arm_rate -4\.22 → -3\.5", _text(driver, "param-result-arm"))
+    _press(wait, driver, "group-apply-arm")
+    wait.until(lambda d: _text(d, "group-result-arm").startswith("applied at cycle"))
+    assert re.search(r"k_arm -6\.21 → -5, k_arm_rate -4\.22 → -3\.5", _text(driver, "group-result-arm"))
     wait.until(lambda d: "refused" in _text(d, "audit") and "applied" in _text(d, "audit"))
 
     target = screenshot_target()

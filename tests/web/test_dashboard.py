@@ -94,6 +94,9 @@ def test_refusals_carry_their_reason_and_change_nothing(live):
         ("gain", 60.0, "gain: 60 above the maximum 50"),                            # the map's range
         ("setpoint", 1.7, "setpoint: 1.7 above the maximum 1.5708 rad"),
         ("setpoint", 40.0, "setpoint: 40 rad is raw 40000, outside the int16 range"),  # refused, never clamped
+        # a value the word cannot hold exactly is refused, never rounded
+        ("setpoint", 0.0015, "setpoint: 0.0015 rad is raw 1.5, not a whole int16 word (steps of 0.001 rad): "
+                             "nearest 0.001 or 0.002 rad"),
         ("locked", 1.0, "locked is not writable"),
         ("nothing", 1.0, "no holding register named 'nothing'"),
         ("P", 0.25, "group 'pid' (P, Tik, Tdk) must be written in one request"),
@@ -110,6 +113,9 @@ def test_refusals_carry_their_reason_and_change_nothing(live):
     assert response.status_code == 400
     assert run.program.values == before and len(run.program.set_calls) == calls
     assert any("above the maximum 50" in r.reason for r in dashboard.refused)
+    for value in (0.123, 0.0):                      # raw 123, raw 0: whole words, applied
+        assert page.post("/api/params", {"values": {"setpoint": value}}).status_code == 200
+        assert run.program.values["setpoint"] == value
 
 
 def test_a_group_applies_whole_at_one_cycle(live):

@@ -237,6 +237,12 @@
     for (const [name, value] of Object.entries(status.params)) {
       const cell = $(`param-value-${name}`);
       if (cell) cell.textContent = fmt(value, 6);
+      const raw = $(`param-raw-${name}`);
+      const p = state.paramsByName[name];
+      if (raw && p) raw.textContent = `raw ${Math.round((value - p.offset) / p.scale)}`;
+      // an edit starts from the current value: the field follows it until the operator touches it
+      const input = $(`param-input-${name}`);
+      if (input && input.dataset.edited !== "1" && document.activeElement !== input) input.value = fmt(value, 10);
     }
     for (const [name, value] of Object.entries(status.outputs)) $(`output-${name}`).textContent = fmt(value, 6);
     $("outputs-note").hidden = status.state === "active" || status.state === "configured";
@@ -260,6 +266,7 @@
   function buildParams(params) {
     const host = $("params");
     host.textContent = "";
+    state.paramsByName = Object.fromEntries(params.map((p) => [p.name, p]));
     if (!params.length) {
       host.append(element("div", {class: "empty"},
         "no online parameters: the profile's hmi section names no writable param: entry"));
@@ -267,7 +274,8 @@
     }
     const groups = new Map();
     for (const p of params) {
-      const key = p.group || p.name;
+      // element ids: a group's are group-*, a single parameter's param-*: never the same by construction
+      const key = p.group ? `group-${p.group}` : `param-${p.name}`;
       if (!groups.has(key)) groups.set(key, []);
       groups.get(key).push(p);
     }
@@ -277,16 +285,25 @@
         const range = [p.minimum, p.maximum].some((v) => v !== null)
           ? ` ${p.minimum === null ? "" : fmt(p.minimum)}..${p.maximum === null ? "" : fmt(p.maximum)}` : "";
         const check = p.check !== "none" ? ` ${p.check}` : "";
+        const integer = ["int16", "uint16", "int32", "uint32"].includes(p.type);
+        const word = integer ? ` ${p.type} word, steps of ${fmt(p.scale)}` : ` ${p.type}`;
+        const input = element("input", {id: `param-input-${p.name}`, type: "text", inputmode: "decimal",
+                                        "aria-label": `new value of ${p.name} in ${p.unit}`});
+        for (const event of ["focus", "input", "change"]) {
+          input.addEventListener(event, () => { input.dataset.edited = "1"; });
+        }
         box.append(element("div", {class: "param"},
           element("span", {class: "name"}, p.name,
-            element("span", {class: "range"}, ` [${p.unit}]${range}${check}`)),
+            element("span", {class: "range"}, ` [${p.unit}]${range}${check}`),
+            element("span", {class: "word"}, word)),
           element("span", {class: "current", id: `param-value-${p.name}`}, "–"),
-          element("input", {id: `param-input-${p.name}`, type: "text", inputmode: "decimal",
-                            "aria-label": `new value of ${p.name}`})));
+          element("span", {class: "raw", id: `param-raw-${p.name}`}, ""),
+          input));
       }
-      const apply = element("button", {id: `param-apply-${key}`},
-        members.length > 1 ? `Apply group ${key}` : "Apply");
-      const result = element("span", {class: "result", id: `param-result-${key}`});
+      const apply = element("button", {id: `${key.startsWith("group-") ? "group" : "param"}-apply-${key.slice(6)}`},
+        members.length > 1 ? `Apply group ${members[0].group}` : "Apply");
+      const result = element("span", {class: "result",
+                                      id: `${key.startsWith("group-") ? "group" : "param"}-result-${key.slice(6)}`});
       apply.addEventListener("click", () => applyGroup(key, members, result));
       apply.disabled = !state.writable;
       box.append(element("div", {class: "param-actions"}, apply, result));
@@ -336,6 +353,7 @@
       result.textContent = `refused: ${answer.refused}`;
     } else {
       result.className = "result ok";
+      for (const p of members) delete $(`param-input-${p.name}`).dataset.edited;    // follow the new value
       result.textContent = `applied at cycle ${answer.cycle}: ` + answer.changes.map(
         ([name, value], i) => `${name} ${fmt(answer.before[i], 6)} → ${fmt(value, 6)}`).join(", ");
     }
