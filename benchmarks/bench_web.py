@@ -40,7 +40,7 @@ def one_run(mode: str, seconds: float, workdir: Path) -> dict:
     command = [sys.executable, "-m", "rtctl", "run", "--profile", "quanser-rip", "--duration", f"{seconds:g}",
                "--no-status", "--stats-json", str(stats_path)]
     if mode != "none":
-        command += ["--web", f"127.0.0.1:{port}"]
+        command += ["--web", f"127.0.0.1:{port}", "--web-linger", "0"]
     browsers, profiles, rates = [], [], []
     if mode == "2 browsers":
         for _ in range(2):

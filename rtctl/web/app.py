@@ -13,6 +13,7 @@
 ``POST /api/params``        ``{"values": {NAME: value}}``: one checked change, applied at a
                             cycle boundary; 200 with the cycle, or the refusal and its reason
 ``POST /api/stop``          a normal stop (safe outputs)
+``POST /api/ack``           ``{"id": N}``: an operator acknowledges alarm N (audited)
 ==========================  ==========================================================
 
 Every request passes :class:`~rtctl.web.security.AccessPolicy`'s ``Host``
@@ -189,6 +190,18 @@ def build_app(hub: Hub, policy: AccessPolicy) -> Starlette:
         status, result = await hub.stop(_client(request.scope))
         return JSONResponse(result, status_code=status)
 
+    async def ack(request: Request) -> Response:
+        refused = await _write_refused(request)
+        if refused is not None:
+            return refused
+        body = await _json_body(request)
+        event_id = body.get("id") if isinstance(body, dict) else None
+        if not isinstance(event_id, int) or isinstance(event_id, bool):
+            status, result = hub.refuse(_client(request.scope), 400, 'expected {"id": ALARM}', "acknowledge")
+            return JSONResponse(result, status_code=status)
+        status, result = hub.acknowledge(event_id, _client(request.scope))
+        return JSONResponse(result, status_code=status)
+
     async def _write_refused(request: Request) -> Response | None:
         verdict = policy.write_check({k.lower(): v for k, v in request.headers.items()}, _address(request.scope))
         if verdict is None:
@@ -204,6 +217,7 @@ def build_app(hub: Hub, policy: AccessPolicy) -> Starlette:
         Route("/api/events", events),
         Route("/api/params", params, methods=["POST"]),
         Route("/api/stop", stop, methods=["POST"]),
+        Route("/api/ack", ack, methods=["POST"]),
         Mount("/static", StaticFiles(directory=str(STATIC)), name="static"),
     ])
     return _Guard(app, policy, hub)

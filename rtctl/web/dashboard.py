@@ -169,12 +169,26 @@ class WebDashboard:
                 self._say(f"the dashboard keeps the run's final state for {self.config.linger:g} s "
                           "(read-only; web.linger, --web-linger)")
             try:
-                self._child.finish(wait=self.config.linger + 5.0)
+                self._after_the_end(self.config.linger + 5.0)
+                self._child.finish(wait=1.0)
             except KeyboardInterrupt:
                 self._child.kill()
                 raise
         if started:
             self._note(f"{len(self.applied)} changes applied, {len(self.refused)} writes refused")
+
+    def _after_the_end(self, longest: float) -> None:
+        """Until the web process ends (its linger), write the events it still says (the fault, acknowledges)."""
+        deadline = time.monotonic() + longest
+        conn, process = self._child.conn, self._child.process
+        try:
+            while process.poll() is None and time.monotonic() < deadline:
+                if conn.poll(0.1):
+                    message = conn.recv()
+                    if message[0] in ("event", "refused"):
+                        self._handle(message)
+        except (EOFError, OSError):
+            pass
 
     def __enter__(self) -> WebDashboard:
         return self
@@ -304,6 +318,10 @@ class WebDashboard:
         elif kind == "refused":
             _, client, code, reason = message
             self._refused(client, code, reason)
+        elif kind == "event":
+            _, cycle, t, severity, event_kind, text = message
+            where = f"cycle {cycle} (t={t:.6f} s)" if cycle is not None else "before the first status"
+            self._note(f"{severity} {event_kind} at {where}: {text}")
         elif kind == "stop-request":
             _, request_id, client = message
             if executor.state is not State.ACTIVE:

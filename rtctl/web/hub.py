@@ -33,6 +33,7 @@ import numpy as np
 
 from rtctl.hmi.register_map import ILLEGAL_VALUE, RegisterMap, WriteRefused
 from rtctl.web.display import shown
+from rtctl.web.events import EventList
 from rtctl.web.latency import LatencyDistribution
 from rtctl.web.logsafe import printable
 
@@ -111,6 +112,8 @@ class Hub:
         self.status: dict | None = None
         self.audit: deque[dict] = deque(maxlen=AUDIT_LENGTH)
         self.subscribers: set[Subscriber] = set()
+        self.events = EventList()
+        self._events_sent = 0
         self.run = setup["run"]
         self.ended = False
         self.gone: str | None = None
@@ -133,6 +136,8 @@ class Hub:
             self._samples(message[1], message[2])
         elif kind == "status":
             self.status = message[1]
+            for event in self.events.observe(self.status):
+                self._said(event)
             self._broadcast()
         elif kind == "done":
             future = self._pending.pop(message[1], None)
@@ -178,8 +183,12 @@ class Hub:
         return self._latency_summary
 
     def _broadcast(self) -> None:
-        message = json.dumps({"type": "update", "run": self.run, "samples": self.columns(self._fresh), "status": self.status,
-                              "latency": self._latency(), "audit": list(self.audit)[-AUDIT_LIVE:]})
+        update = {"type": "update", "run": self.run, "samples": self.columns(self._fresh), "status": self.status,
+                  "latency": self._latency(), "audit": list(self.audit)[-AUDIT_LIVE:]}
+        if self.events.version != self._events_sent:
+            self._events_sent = self.events.version
+            update["events"] = self.events.shown()
+        message = json.dumps(update)
         self._fresh = []
         for subscriber in self.subscribers:
             subscriber.push(message)
@@ -224,7 +233,8 @@ class Hub:
     def snapshot(self) -> dict:
         """The history so far, the latest status and latency figures (a page's first load)."""
         return {"run": self.run, "samples": self.columns(self.history), "status": self.status,
-                "latency": self._latency(True), "audit": list(self.audit), "ended": self.ended, "gone": self.gone}
+                "latency": self._latency(True), "audit": list(self.audit), "ended": self.ended, "gone": self.gone,
+                "events": self.events.shown()}
 
     async def change(self, values: dict, client: str) -> tuple[int, dict]:
         """Check ``{register name: engineering value}`` and have the scan apply it; (HTTP status, body)."""
@@ -236,7 +246,23 @@ class Hub:
             return self.refuse(client, 422, refused.reason, f"set {described}")
         status, result = await self._forward(("write",), changes, client)
         self._record(client, f"set {described}", result)
+        if "refused" not in result:
+            self.events.add("change", f"online change from {client}: {described}, applied at cycle "
+                                                 f"{result.get('cycle')}", self.status)   # logged by the runtime
         return status, result
+
+    def acknowledge(self, event_id: int, client: str) -> tuple[int, dict]:
+        """An operator's acknowledge of alarm ``event_id`` (audited); (HTTP status, body)."""
+        event, reason = self.events.acknowledge(event_id, client, self.status)
+        if event is None:
+            return self.refuse(client, 409, reason, f"acknowledge {event_id}")
+        self._said(self.events.events[-1])
+        self._record(client, f"acknowledge alarm {event_id}", {"acknowledged": event_id})
+        return 200, {"acknowledged": event_id, "event": event}
+
+    def _said(self, event: dict) -> None:
+        """Have the runtime write the event to its log (stderr and the rtctl.web logger)."""
+        self._send(("event", event["cycle"], event["t"], event["severity"], event["kind"], event["text"]))
 
     def _check_whole_words(self, values: dict) -> None:
         """Refuse a value an integer word cannot hold exactly (1.5 into a word of scale 1), never round it."""
@@ -265,6 +291,7 @@ class Hub:
         reason = printable(reason)          # it may quote a header or a name the request sent
         result = {"refused": reason, "status": status}
         self._record(client, what, result)
+        self.events.add("refusal", f"{what} from {client} refused ({status}): {reason}", self.status)
         now = time.monotonic()
         if now - self._last_report >= REFUSAL_REPORT_INTERVAL:
             suffix = f" (and {self._unreported} more refusals not reported)" if self._unreported else ""

@@ -424,3 +424,37 @@ def test_the_trend_exports_as_csv_with_units_and_the_run_id(live):
     window = page.http.get("/api/trend.csv", params={"from": t0, "to": t1}).text.splitlines()[4:]
     assert [float(line.split(",")[0]) for line in window] == [row[0] for row in rows[5:16]]
     assert page.http.get("/api/trend.csv", params={"from": "x"}).status_code == 400
+
+
+def test_a_fault_is_an_alarm_an_operator_acknowledges_and_every_event_is_logged(profile):
+    """One event list: the change, the refusal, the fault (an alarm) and its audited acknowledge."""
+    audit = io.StringIO()
+    dashboard = _dashboard(profile, audit=audit, linger=30.0)
+    with Run([dashboard], profile=profile, program=_FallingProgram()) as run:
+        page = Page(dashboard)
+        wait_for(lambda: page.http.get("/api/history").json()["status"]["state"] == "active", what="active")
+        assert page.post("/api/params", {"values": {"gain": 3.0}}).status_code == 200
+        assert page.post("/api/params", {"values": {"gain": 60.0}}).status_code == 422
+        wait_for(lambda: run.executor.state is State.FAULT, what="the fault")
+        wait_for(lambda: page.http.get("/api/history").json()["ended"], what="the end")
+        events = page.http.get("/api/history").json()["events"]
+        kinds = [e["kind"] for e in events]
+        assert "change" in kinds and "refusal" in kinds and kinds.index("change") < kinds.index("fault")
+        fault = next(e for e in events if e["kind"] == "fault")
+        assert fault["severity"] == "alarm" and fault["acked"] is None and fault["text"] == "fault: test: pendulum fell"
+        assert fault["cycle"] > 1000
+        other = Page(dashboard)                                  # every page gets the same list, with the alarm
+        assert any(e["id"] == fault["id"] and not e["acked"] for e in other.http.get("/api/history").json()["events"])
+        answer = other.post("/api/ack", {"id": fault["id"]})
+        assert answer.status_code == 200 and answer.json()["event"]["acked"]["by"].startswith("127.0.0.1:")
+        again = page.post("/api/ack", {"id": fault["id"]})
+        assert again.status_code == 409 and "acknowledged by 127.0.0.1:" in again.json()["refused"]
+        assert page.post("/api/ack", {"id": "x"}).status_code == 400
+        after = page.http.get("/api/history").json()["events"]
+        assert next(e for e in after if e["id"] == fault["id"])["acked"] is not None
+        assert any(e["kind"] == "ack" and f"alarm {fault['id']}" in e["text"] for e in after)
+        assert any("acknowledge alarm" in a["text"] for a in page.http.get("/api/history").json()["audit"])
+        dashboard._child.kill()
+        other.close()
+        page.close()
+    assert re.search(r"web: alarm fault at cycle \d+ \(t=[\d.]+ s\): fault: test: pendulum fell", audit.getvalue())

@@ -384,6 +384,7 @@
     if (message.samples) addSamples(message.samples);
     showStatus(message.status, message.latency);
     if (message.audit) showAudit(message.audit);
+    if (message.events) showEvents(message.events);
     if (message.type === "end") {
       state.ended = true;
       if (state.events) state.events.close();
@@ -446,6 +447,42 @@
     setTimeout(() => window.location.reload(), 1000);
   }
 
+  function showEvents(events) {
+    // the unacknowledged alarms on top, each with its Acknowledge button; then the list, newest first
+    const alarms = $("alarms");
+    alarms.textContent = "";
+    for (const e of events.filter((x) => x.severity === "alarm" && !x.acked)) {
+      const button = element("button", {id: `ack-${e.id}`}, "Acknowledge");
+      button.disabled = !state.writable;
+      button.addEventListener("click", () => acknowledge(e.id, button));
+      alarms.append(element("div", {class: "alarm", id: `alarm-${e.id}`},
+        element("span", {}, `${eventTime(e)}  ${e.text}`), button));
+    }
+    const list = $("events");
+    list.textContent = "";
+    if (!events.length) list.append(element("li", {class: "empty"}, "none yet"));
+    for (const e of events.slice().reverse()) {
+      const acked = e.acked ? ` — acknowledged by ${e.acked.by}` : "";
+      list.append(element("li", {class: `${e.severity}${e.acked ? " acked" : ""}`, id: `event-${e.id}`},
+        `${eventTime(e)}  ${e.text}${acked}`));
+    }
+  }
+
+  function eventTime(e) {
+    const wall = new Date(e.wall * 1000).toLocaleTimeString("en-GB");
+    return e.cycle === null ? wall : `${wall} cycle ${e.cycle}`;
+  }
+
+  async function acknowledge(id, button) {
+    button.disabled = true;
+    const answer = await post("/api/ack", {id});
+    if (answer.refused) {
+      button.disabled = false;
+      button.textContent = "Acknowledge (refused)";
+      button.title = answer.refused;
+    }
+  }
+
   function refusedSlot(reason) {
     // the server gave this page no live stream: say so, and never show the last values as live
     state.events.close();
@@ -489,6 +526,7 @@
     addSamples(snapshot.samples);
     showStatus(snapshot.status, snapshot.latency);
     showAudit(snapshot.audit);
+    showEvents(snapshot.events);
     drawTrends();
     if (snapshot.ended) {
       onUpdate({type: "end", run: snapshot.run, status: snapshot.status, latency: snapshot.latency,
