@@ -163,6 +163,9 @@ def test_a_technician_watches_tunes_and_stops_the_run(session):
     wait.until(lambda d: _text(d, "group-result-arm").startswith("applied at cycle"))
     assert re.search(r"k_arm -6\.21 → -5, k_arm_rate -4\.22 → -3\.5", _text(driver, "group-result-arm"))
     wait.until(lambda d: "refused" in _text(d, "audit") and "applied" in _text(d, "audit"))
+    # the same changes and the refusal in the run's event list
+    wait.until(lambda d: "online change from 127.0.0.1" in _text(d, "events")
+               and "refused (422)" in _text(d, "events"), "the event list")
 
     target = screenshot_target()
     if target is not None:

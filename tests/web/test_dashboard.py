@@ -337,7 +337,7 @@ def test_event_streams_are_limited_per_address_and_a_refused_page_is_told(profil
             assert [_next_event(lines)["type"] for lines in live] == ["update", "update"]
             with pages[2].events() as third:
                 refused = _next_event(third.iter_lines())
-            assert refused["type"] == "refused"
+            assert refused["type"] == "refused" and refused["run"] == pages[2].session["run"] == dashboard.run_id
             assert "2 pages from 127.0.0.1 are live already (web.max_clients_per_address)" in refused["reason"]
             assert [_next_event(lines)["type"] for lines in live] == ["update", "update"]   # still live
         with pages[0].http.stream("GET", "/api/events") as bare:                          # no session: no slot

@@ -215,7 +215,8 @@
     const reason = $("reason");
     reason.className = status.state === "fault" ? "reason fault" : "reason";
     reason.textContent = status.state === "fault" ? `fault: ${status.fault}`
-      : status.state === "stopped" ? `stopped: ${status.stop}` : "";
+      : status.state === "stopped" ? `stopped: ${status.stop}`
+      : state.notice && performance.now() < state.notice.until ? state.notice.text : "";
     $("cycle").textContent = status.cycle.toLocaleString("en");
     $("time").textContent = `${status.t.toFixed(3)} s`;
     setControls(status.state === "active");
@@ -363,7 +364,9 @@
     $("stop").disabled = true;
     const answer = await post("/api/stop", {});
     if (answer.refused) {
-      $("reason").textContent = `stop refused: ${answer.refused}`;
+      // kept up for 10 s (the next updates would otherwise clear it at once)
+      state.notice = {text: `stop refused: ${answer.refused}`, until: performance.now() + 10000};
+      $("reason").textContent = state.notice.text;
     } else if (state.latest && state.latest.state === "active") {
       $("reason").textContent = "stop requested…";      // until the run's final status arrives
     }
@@ -447,41 +450,9 @@
     setTimeout(() => window.location.reload(), 1000);
   }
 
-  function showEvents(events) {
-    // the unacknowledged alarms on top, each with its Acknowledge button; then the list, newest first
-    const alarms = $("alarms");
-    alarms.textContent = "";
-    for (const e of events.filter((x) => x.severity === "alarm" && !x.acked)) {
-      const button = element("button", {id: `ack-${e.id}`}, "Acknowledge");
-      button.disabled = !state.writable;
-      button.addEventListener("click", () => acknowledge(e.id, button));
-      alarms.append(element("div", {class: "alarm", id: `alarm-${e.id}`},
-        element("span", {}, `${eventTime(e)}  ${e.text}`), button));
-    }
-    const list = $("events");
-    list.textContent = "";
-    if (!events.length) list.append(element("li", {class: "empty"}, "none yet"));
-    for (const e of events.slice().reverse()) {
-      const acked = e.acked ? ` — acknowledged by ${e.acked.by}` : "";
-      list.append(element("li", {class: `${e.severity}${e.acked ? " acked" : ""}`, id: `event-${e.id}`},
-        `${eventTime(e)}  ${e.text}${acked}`));
-    }
-  }
-
-  function eventTime(e) {
-    const wall = new Date(e.wall * 1000).toLocaleTimeString("en-GB");
-    return e.cycle === null ? wall : `${wall} cycle ${e.cycle}`;
-  }
-
-  async function acknowledge(id, button) {
-    button.disabled = true;
-    const answer = await post("/api/ack", {id});
-    if (answer.refused) {
-      button.disabled = false;
-      button.textContent = "Acknowledge (refused)";
-      button.title = answer.refused;
-    }
-  }
+  // the alarms and events list (static/alarms.js), drawn with this page's helpers
+  const alarms = window.rtctlAlarms({$, element, post, writable: () => state.writable});
+  const showEvents = alarms.show;
 
   function refusedSlot(reason) {
     // the server gave this page no live stream: say so, and never show the last values as live
