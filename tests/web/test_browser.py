@@ -220,6 +220,26 @@ def test_a_dead_feed_never_looks_live(session):
     driver.get(run.url)
     wait.until(lambda d: _text(d, "state") == "active" and driver.find_element("id", "stop").is_enabled())
     wait.until(lambda d: _text(d, "age").startswith("updated"))
+    # measured, not asserted: the gaps between drawn frames and the main thread's long tasks over 3 s
+    figures = driver.execute_async_script("""
+      const done = arguments[arguments.length - 1];
+      const frames = [], long = [];
+      const observer = new PerformanceObserver((list) => { for (const e of list.getEntries()) long.push(e.duration); });
+      try { observer.observe({type: "longtask", buffered: false}); } catch (error) { /* not supported */ }
+      const started = performance.now();
+      const tick = (now) => {
+        frames.push(now);
+        if (now - started < 3000) requestAnimationFrame(tick);
+        else {
+          observer.disconnect();
+          const gaps = frames.slice(1).map((t, i) => t - frames[i]).sort((a, b) => a - b);
+          done({p95: gaps[Math.floor(0.95 * (gaps.length - 1))], frames: frames.length,
+                long: long.reduce((a, b) => a + b, 0) / (now - started)});
+        }
+      };
+      requestAnimationFrame(tick);""")
+    print(f"\none page, 3 s: {figures['frames']} animation frames, p95 frame gap {figures['p95']:.0f} ms, "
+          f"long tasks {100 * figures['long']:.0f} % of the main thread (goal: p95 < 60 ms, < 10 %)")
     driver.execute_script("""
       window.noDataAt = null;
       new MutationObserver(() => {
