@@ -169,10 +169,9 @@ def build_app(hub: Hub, policy: AccessPolicy) -> Starlette:
         return _event_stream(stream())
 
     async def params(request: Request) -> Response:
-        refused = await _write_refused(request)
+        refused, body = await _write_body(request)
         if refused is not None:
             return refused
-        body = await _json_body(request)
         values = body.get("values") if isinstance(body, dict) else None
         if not isinstance(values, dict) or not values or not all(
                 isinstance(k, str) and isinstance(v, (int, float)) and not isinstance(v, bool)
@@ -191,16 +190,20 @@ def build_app(hub: Hub, policy: AccessPolicy) -> Starlette:
         return JSONResponse(result, status_code=status)
 
     async def ack(request: Request) -> Response:
-        refused = await _write_refused(request)
+        refused, body = await _write_body(request)
         if refused is not None:
             return refused
-        body = await _json_body(request)
         event_id = body.get("id") if isinstance(body, dict) else None
         if not isinstance(event_id, int) or isinstance(event_id, bool):
             status, result = hub.refuse(_client(request.scope), 400, 'expected {"id": ALARM}', "acknowledge")
             return JSONResponse(result, status_code=status)
         status, result = hub.acknowledge(event_id, _client(request.scope))
         return JSONResponse(result, status_code=status)
+
+    async def _write_body(request: Request) -> tuple[Response | None, object]:
+        """(the refusal, None) when the write rules refuse it, else (None, its JSON body or None)."""
+        refused = await _write_refused(request)
+        return (refused, None) if refused is not None else (None, await _json_body(request))
 
     async def _write_refused(request: Request) -> Response | None:
         verdict = policy.write_check({k.lower(): v for k, v in request.headers.items()}, _address(request.scope))
