@@ -3,12 +3,17 @@
 ==========================  ==========================================================
 ``GET /``                   the page (``static/index.html``); assets under ``/static``
 ``GET /api/session``        a per-session token, the access mode, signals, parameters
+                            (429 when one address asks too fast)
 ``GET /api/history``        the trend history so far, the status, the latency figures
-``GET /api/events``         server-sent events: one update per ``web.refresh`` (samples
-                            since the last, status, latency, audit), ``end`` at the stop
+``GET /api/trend.csv``      the trend history as CSV (units in the header, the run id);
+                            ``?from=T0&to=T1`` a window of scan time, s
+``GET /api/events?session`` server-sent events: one update per ``web.refresh`` (samples
+                            since the last, status, latency, audit), ``end`` at the stop;
+                            a page refused a live slot gets one ``refused`` event saying why
 ``POST /api/params``        ``{"values": {NAME: value}}``: one checked change, applied at a
                             cycle boundary; 200 with the cycle, or the refusal and its reason
 ``POST /api/stop``          a normal stop (safe outputs)
+``POST /api/ack``           ``{"id": N}``: an operator acknowledges alarm N (audited)
 ==========================  ==========================================================
 
 Every request passes :class:`~rtctl.web.security.AccessPolicy`'s ``Host``
@@ -20,6 +25,7 @@ origin's scripts and no framing (no stop button inside someone else's page).
 from __future__ import annotations
 
 import json
+import re
 from importlib.resources import files
 
 from starlette.applications import Starlette
@@ -28,8 +34,10 @@ from starlette.responses import FileResponse, JSONResponse, PlainTextResponse, R
 from starlette.routing import Mount, Route
 from starlette.staticfiles import StaticFiles
 
+from rtctl.web.export import trend_csv
 from rtctl.web.hub import Hub
 from rtctl.web.security import AccessPolicy
+from rtctl.web.sessions import SessionRefused
 
 STATIC = files("rtctl.web") / "static"
 #: longest request body accepted for a write, bytes
@@ -81,6 +89,16 @@ def _client(scope) -> str:
     return f"{client[0]}:{client[1]}" if client else "?"
 
 
+def _address(scope) -> str:
+    client = scope.get("client")
+    return client[0] if client else "?"
+
+
+def _event_stream(messages, **headers) -> StreamingResponse:
+    return StreamingResponse(messages, media_type="text/event-stream",
+                             headers={"cache-control": "no-store", "x-accel-buffering": "no", **headers})
+
+
 def build_app(hub: Hub, policy: AccessPolicy) -> Starlette:
     """The dashboard application of one run."""
     setup = hub.setup
@@ -90,8 +108,14 @@ def build_app(hub: Hub, policy: AccessPolicy) -> Starlette:
         return FileResponse(str(STATIC / "index.html"), headers={"cache-control": "no-store"})
 
     async def session(request: Request) -> Response:
+        try:
+            token = policy.new_session(_address(request.scope))
+        except SessionRefused as refused:
+            return JSONResponse({"refused": refused.reason, "status": refused.status}, status_code=refused.status,
+                                headers={"retry-after": str(max(1, round(refused.retry_after))),
+                                         "cache-control": "no-store"})
         return JSONResponse({
-            "session": policy.new_session(), "mode": policy.mode, "write_refusal": policy.write_refusal,
+            "session": token, "run": hub.run, "linger": config.linger, "mode": policy.mode, "write_refusal": policy.write_refusal,
             "profile": setup["profile"], "controller": setup["controller"], "summary": setup["summary"],
             "period": setup["period"], "signals": setup["signals"], "params": setup["params"],
             "outputs": setup["outputs"], "refresh": config.refresh, "history": config.history,
@@ -100,10 +124,33 @@ def build_app(hub: Hub, policy: AccessPolicy) -> Starlette:
     async def history(request: Request) -> Response:
         return JSONResponse(hub.snapshot(), headers={"cache-control": "no-store"})
 
+    async def trend(request: Request) -> Response:
+        window = None
+        if "from" in request.query_params or "to" in request.query_params:
+            try:
+                window = (float(request.query_params.get("from", "-inf")),
+                          float(request.query_params.get("to", "inf")))
+            except ValueError:
+                return PlainTextResponse("expected ?from=T0&to=T1 in seconds of scan time\n", status_code=400)
+        text = trend_csv(list(hub.history), hub.signals, hub.run, setup, window, 1.0 / (setup["period"] * hub.stride))
+        stem = re.sub(r"[^A-Za-z0-9._-]", "_", f"rtctl-{setup['profile']}-{hub.run}")
+        name = f"{stem}{'' if window is None else '-window'}.csv"
+        return Response(text, media_type="text/csv; charset=utf-8",
+                        headers={"cache-control": "no-store", "content-disposition": f'attachment; filename="{name}"'})
+
     async def events(request: Request) -> Response:
-        subscriber = hub.subscribe()
-        if subscriber is None:
-            return PlainTextResponse(f"at most {config.max_clients} live pages at once\n", status_code=503)
+        session, address = request.query_params.get("session", ""), _address(request.scope)
+        if not policy.sessions.valid(session, address):
+            reason = "no valid session (?session=): reload the page"
+        else:
+            reason = hub.slot_refusal(session, address)
+        if reason is not None:
+            # a browser's EventSource cannot read the body of an error status: say it as an event, and
+            # ask it not to come back for a minute (the page closes the stream on reading it)
+            refusal = json.dumps({"type": "refused", "run": hub.run, "reason": reason})
+            return _event_stream(iter([f"retry: 60000\ndata: {refusal}\n\n"]))
+        subscriber = hub.subscribe(session, address)
+        policy.sessions.page_opened(session)
 
         async def stream():
             try:
@@ -117,15 +164,14 @@ def build_app(hub: Hub, policy: AccessPolicy) -> Starlette:
                         return
             finally:
                 hub.unsubscribe(subscriber)
+                policy.sessions.page_closed(session)
 
-        return StreamingResponse(stream(), media_type="text/event-stream",
-                                 headers={"cache-control": "no-store", "x-accel-buffering": "no"})
+        return _event_stream(stream())
 
     async def params(request: Request) -> Response:
-        refused = await _write_refused(request)
+        refused, body = await _write_body(request)
         if refused is not None:
             return refused
-        body = await _json_body(request)
         values = body.get("values") if isinstance(body, dict) else None
         if not isinstance(values, dict) or not values or not all(
                 isinstance(k, str) and isinstance(v, (int, float)) and not isinstance(v, bool)
@@ -143,8 +189,24 @@ def build_app(hub: Hub, policy: AccessPolicy) -> Starlette:
         status, result = await hub.stop(_client(request.scope))
         return JSONResponse(result, status_code=status)
 
+    async def ack(request: Request) -> Response:
+        refused, body = await _write_body(request)
+        if refused is not None:
+            return refused
+        event_id = body.get("id") if isinstance(body, dict) else None
+        if not isinstance(event_id, int) or isinstance(event_id, bool):
+            status, result = hub.refuse(_client(request.scope), 400, 'expected {"id": ALARM}', "acknowledge")
+            return JSONResponse(result, status_code=status)
+        status, result = hub.acknowledge(event_id, _client(request.scope))
+        return JSONResponse(result, status_code=status)
+
+    async def _write_body(request: Request) -> tuple[Response | None, object]:
+        """(the refusal, None) when the write rules refuse it, else (None, its JSON body or None)."""
+        refused = await _write_refused(request)
+        return (refused, None) if refused is not None else (None, await _json_body(request))
+
     async def _write_refused(request: Request) -> Response | None:
-        verdict = policy.write_check({k.lower(): v for k, v in request.headers.items()})
+        verdict = policy.write_check({k.lower(): v for k, v in request.headers.items()}, _address(request.scope))
         if verdict is None:
             return None
         status, result = hub.refuse(_client(request.scope), *verdict)
@@ -154,9 +216,11 @@ def build_app(hub: Hub, policy: AccessPolicy) -> Starlette:
         Route("/", index),
         Route("/api/session", session),
         Route("/api/history", history),
+        Route("/api/trend.csv", trend),
         Route("/api/events", events),
         Route("/api/params", params, methods=["POST"]),
         Route("/api/stop", stop, methods=["POST"]),
+        Route("/api/ack", ack, methods=["POST"]),
         Mount("/static", StaticFiles(directory=str(STATIC)), name="static"),
     ])
     return _Guard(app, policy, hub)

@@ -34,6 +34,7 @@ from __future__ import annotations
 import importlib.util
 import logging
 import os
+import secrets
 import threading
 import time
 from collections import deque
@@ -45,8 +46,10 @@ from rtctl.profile.schema import Profile, WebConfig
 from rtctl.scan.child_process import ChildProcess
 from rtctl.scan.lifecycle import State
 from rtctl.web.address import url_host
+from rtctl.web.display import display_of
 from rtctl.web.feed import ROW_HEAD, FeedRing
-from rtctl.web.security import AccessPolicy
+from rtctl.web.logsafe import printable
+from rtctl.web.security import AccessPolicy, wildcard_refusal
 
 log = logging.getLogger("rtctl.web")
 
@@ -93,10 +96,14 @@ class WebDashboard:
             raise ConfigError(f"{self.where}: web: the dashboard needs {' and '.join(missing)}: "
                               "pip install 'rtctl[web]'")
         self.token = web_token(config, self.where)
+        refusal = wildcard_refusal(config.bind, config.hosts)
+        if refusal:
+            raise ConfigError(f"{self.where}: {refusal}")
         registers = served_registers(profile.hmi.registers, controller) if profile.hmi is not None else ()
         self.map = RegisterMap(registers, where=f"{self.where}: hmi.registers")
         self.params = tuple(r for r in self.map.holding if r.config.writable)
         self.profile_name = profile.name
+        self._profile = profile
         self._registers = registers
         self._units = {c.name: c.unit for c in (*profile.io.inputs, *profile.io.outputs)}
         self.controller = controller
@@ -112,11 +119,13 @@ class WebDashboard:
         self._bridge: threading.Thread | None = None
         self._stopping = threading.Event()
         self._pending: list = []
+        self.run_id: str | None = None
 
     # -- housekeeper interface ------------------------------------------------------
     def start(self, executor) -> None:
         """Resolve the signals and parameters, start the web process and the bridge."""
         self._executor = executor
+        self.run_id = f"{time.strftime('%Y%m%dT%H%M%S')}-{secrets.token_hex(3)}"
         signals = self._resolve(executor)
         refreshes = max(1, int(self.config.refresh / executor.period_s))
         capacity = 1 << max(10, (RING_REFRESHES * refreshes - 1).bit_length())
@@ -157,9 +166,30 @@ class WebDashboard:
                 self._child.conn.send(("stop",))
             except (OSError, ValueError):
                 pass
-            self._child.finish()
+            if self.config.linger > 0:
+                self._say(f"the dashboard keeps the run's final state for {self.config.linger:g} s "
+                          "(read-only; web.linger, --web-linger)")
+            try:
+                self._after_the_end(self.config.linger + 5.0)
+                self._child.finish(wait=1.0)
+            except KeyboardInterrupt:
+                self._child.kill()
+                raise
         if started:
             self._note(f"{len(self.applied)} changes applied, {len(self.refused)} writes refused")
+
+    def _after_the_end(self, longest: float) -> None:
+        """Until the web process ends (its linger), write the events it still says (the fault, acknowledges)."""
+        deadline = time.monotonic() + longest
+        conn, process = self._child.conn, self._child.process
+        try:
+            while process.poll() is None and time.monotonic() < deadline:
+                if conn.poll(0.1):
+                    message = conn.recv()
+                    if message[0] in ("event", "refused"):
+                        self._handle(message)
+        except (EOFError, OSError):
+            pass
 
     def __enter__(self) -> WebDashboard:
         return self
@@ -186,8 +216,12 @@ class WebDashboard:
                 raise ConfigError(f"{self.where}: web.signals: expected one of {known}; found {source!r}")
             names, values = sources[kind]
             slots.append((values, names.index(name)))
-            signals.append({"source": source, "name": name, "kind": kind,
-                            "unit": self._units.get(name, "1") if kind != "trace" else "1"})
+            unit = self._units.get(name, "1") if kind != "trace" else "1"
+            try:
+                display = display_of(source, kind, name, unit, self._profile)
+            except ValueError as exc:
+                raise ConfigError(f"{self.where}: status: {source}: display_unit: expected {exc}") from None
+            signals.append({"source": source, "name": name, "kind": kind, "si_unit": unit, **display})
         parameters = program.parameters()
         missing = [r.config.name for r in self.params if r.target not in parameters]
         if missing:
@@ -199,7 +233,7 @@ class WebDashboard:
     def _setup(self, signals: list[dict], executor) -> dict:
         """Everything the web process needs to know, sent once."""
         return {
-            "config": self.config, "token": self.token, "profile": self.profile_name,
+            "config": self.config, "token": self.token, "run": self.run_id, "profile": self.profile_name,
             "controller": self.controller, "summary": executor.program.summary,
             "period": executor.period_s, "signals": signals, "columns": list(ROW_HEAD),
             "registers": self._registers,
@@ -285,6 +319,10 @@ class WebDashboard:
         elif kind == "refused":
             _, client, code, reason = message
             self._refused(client, code, reason)
+        elif kind == "event":
+            _, cycle, t, severity, event_kind, text = message
+            where = f"cycle {cycle} (t={t:.6f} s)" if cycle is not None else "before the first status"
+            self._note(f"{severity} {event_kind} at {where}: {text}")
         elif kind == "stop-request":
             _, request_id, client = message
             if executor.state is not State.ACTIVE:
@@ -324,17 +362,20 @@ class WebDashboard:
         self._child.conn.send(("done", request_id, result))
 
     def _refused(self, client: str, code: int, reason: str) -> dict:
+        reason = printable(reason)          # it may quote a request's header or a name it sent
         self.refused.append(Refusal(time.time(), client, code, reason))
-        log.warning("web write from %s refused (%d): %s", client, code, reason)
+        log.warning("web write from %s refused (%d): %s", printable(client), code, reason)
         self._say(f"refused write from {client}: {reason}")
         return {"refused": reason, "status": code}
 
     def _note(self, line: str) -> None:
+        line = printable(line)
         log.info("web %s", line)
         self._say(line)
 
     def _say(self, line: str) -> None:
-        """One audit line; on a terminal, over the live status line (which redraws itself)."""
+        """One audit line (control characters escaped); on a terminal, over the live status line."""
+        line = printable(line)
         if self.audit is not None:
             clear = "\r\033[K" if getattr(self.audit, "isatty", lambda: False)() else ""
             self.audit.write(f"{clear}rtctl run: web: {line}\n")

@@ -11,6 +11,11 @@ Fed by the runtime's bridge over one pipe (see :mod:`rtctl.web.endpoint`):
 ``("stop",)``
     the run ended: the last status has been sent.
 
+Every message to a page carries the run's id (``run``): a page opened on
+another run (a new ``rtctl run`` on the same port) reloads instead of mixing
+two runs' data.  When the runtime's pipe closes without ``stop`` the run is
+*gone* (killed): the pages are told so, not shown its last status as live.
+
 Each live page is a :class:`Subscriber` with a short queue; a page that
 falls behind loses its oldest updates (counted), never the server's time.
 """
@@ -26,8 +31,11 @@ from collections import deque
 
 import numpy as np
 
-from rtctl.hmi.register_map import RegisterMap, WriteRefused
+from rtctl.hmi.register_map import ILLEGAL_VALUE, RegisterMap, WriteRefused
+from rtctl.web.display import shown
+from rtctl.web.events import EventList
 from rtctl.web.latency import LatencyDistribution
+from rtctl.web.logsafe import printable
 
 #: updates queued per live page before the oldest is dropped
 PAGE_QUEUE = 32
@@ -39,15 +47,21 @@ MAX_PENDING_WRITES = 4
 MIN_WRITE_INTERVAL = 0.02
 #: shortest time between two refusal reports to the runtime's audit log, s (the rest are counted)
 REFUSAL_REPORT_INTERVAL = 0.5
+#: register types whose word holds whole raw numbers only
+INTEGER_WORDS = ("int16", "uint16", "int32", "uint32")
+#: how far from a whole raw number a value may be (relative) and still count as exact (float noise)
+WHOLE_WORD_TOLERANCE = 1e-9
 #: audit entries kept for a page's first load, and sent with every update
 AUDIT_LENGTH = 50
 AUDIT_LIVE = 10
 
 
 class Subscriber:
-    """One live page: a bounded queue of JSON updates (drop-oldest)."""
+    """One live page: a bounded queue of JSON updates (drop-oldest), its session and client address."""
 
-    def __init__(self) -> None:
+    def __init__(self, session: str, address: str) -> None:
+        self.session = session
+        self.address = address
         self.queue: deque[str | None] = deque(maxlen=PAGE_QUEUE)
         self.event = asyncio.Event()
         self.dropped = 0
@@ -98,7 +112,11 @@ class Hub:
         self.status: dict | None = None
         self.audit: deque[dict] = deque(maxlen=AUDIT_LENGTH)
         self.subscribers: set[Subscriber] = set()
+        self.events = EventList()
+        self._events_sent = 0
+        self.run = setup["run"]
         self.ended = False
+        self.gone: str | None = None
         self.received = 0
         self._fresh: list[list[float]] = []
         self._latency_summary: dict = {}
@@ -118,6 +136,8 @@ class Hub:
             self._samples(message[1], message[2])
         elif kind == "status":
             self.status = message[1]
+            for event in self.events.observe(self.status):
+                self._said(event)
             self._broadcast()
         elif kind == "done":
             future = self._pending.pop(message[1], None)
@@ -126,14 +146,19 @@ class Hub:
         elif kind == "stop":
             self.end()
 
-    def end(self) -> None:
-        """The run is over: tell every page, then let the streams close."""
+    def end(self, gone: str | None = None) -> None:
+        """The run is over (``gone``: why it ended without its final status): tell every page."""
         if not self.ended:
             self.ended = True
-            final = json.dumps({"type": "end", "status": self.status, "latency": self._latency(force=True)})
+            self.gone = gone
+            final = self._final()
             for subscriber in self.subscribers:
                 subscriber.push(final)
                 subscriber.push(None)
+
+    def _final(self) -> str:
+        return json.dumps({"type": "end", "run": self.run, "status": self.status, "gone": self.gone,
+                           "latency": self._latency(force=True)})
 
     def _samples(self, payload: bytes, rows: int) -> None:
         if not rows:
@@ -142,7 +167,8 @@ class Hub:
         self.received += rows
         self.latency.add(block[:, 2])
         kept = block[block[:, 0] % self.stride == 0]
-        columns = np.concatenate((np.round(kept[:, 1:2], 6), kept[:, 4:]), axis=1)   # t to the µs
+        signals = [shown(kept[:, 4 + i], display) for i, display in enumerate(self.signals)]
+        columns = np.column_stack([np.round(kept[:, 1], 6), *signals])     # t to the µs, signals as displayed
         rows_kept = columns.tolist()
         self.history.extend(rows_kept)
         self._fresh.extend(rows_kept)
@@ -157,8 +183,12 @@ class Hub:
         return self._latency_summary
 
     def _broadcast(self) -> None:
-        message = json.dumps({"type": "update", "samples": self.columns(self._fresh), "status": self.status,
-                              "latency": self._latency(), "audit": list(self.audit)[-AUDIT_LIVE:]})
+        update = {"type": "update", "run": self.run, "samples": self.columns(self._fresh), "status": self.status,
+                  "latency": self._latency(), "audit": list(self.audit)[-AUDIT_LIVE:]}
+        if self.events.version != self._events_sent:
+            self._events_sent = self.events.version
+            update["events"] = self.events.shown()
+        message = json.dumps(update)
         self._fresh = []
         for subscriber in self.subscribers:
             subscriber.push(message)
@@ -171,13 +201,28 @@ class Hub:
         return {"t": list(columns[0]), "values": [_finite(c) for c in columns[1:]]}
 
     # -- for the pages ----------------------------------------------------------------
-    def subscribe(self) -> Subscriber | None:
-        """A new live page, or None when ``web.max_clients`` are served already."""
-        if len(self.subscribers) >= self.config.max_clients:
-            return None
-        subscriber = Subscriber()
+    def slot_refusal(self, session: str, address: str) -> str | None:
+        """Why the page of ``session`` at ``address`` gets no live stream now, or None.
+
+        A page that opens its stream again (a reconnect) first ends its old one.
+        """
+        for old in [s for s in self.subscribers if s.session == session]:
+            old.push(None)
+            self.subscribers.discard(old)
+        config = self.config
+        if len(self.subscribers) >= config.max_clients:
+            return (f"no live slot: {config.max_clients} pages are live already (web.max_clients); "
+                    "close one and reload")
+        if sum(s.address == address for s in self.subscribers) >= config.max_clients_per_address:
+            return (f"no live slot: {config.max_clients_per_address} pages from {address} are live already "
+                    "(web.max_clients_per_address); close one and reload")
+        return None
+
+    def subscribe(self, session: str, address: str) -> Subscriber:
+        """A new live page (after :meth:`slot_refusal` said None)."""
+        subscriber = Subscriber(session, address)
         if self.ended:
-            subscriber.push(json.dumps({"type": "end", "status": self.status, "latency": self._latency(True)}))
+            subscriber.push(self._final())
             subscriber.push(None)
         self.subscribers.add(subscriber)
         return subscriber
@@ -187,19 +232,53 @@ class Hub:
 
     def snapshot(self) -> dict:
         """The history so far, the latest status and latency figures (a page's first load)."""
-        return {"samples": self.columns(self.history), "status": self.status, "latency": self._latency(True),
-                "audit": list(self.audit), "ended": self.ended}
+        return {"run": self.run, "samples": self.columns(self.history), "status": self.status,
+                "latency": self._latency(True), "audit": list(self.audit), "ended": self.ended, "gone": self.gone,
+                "events": self.events.shown()}
 
     async def change(self, values: dict, client: str) -> tuple[int, dict]:
         """Check ``{register name: engineering value}`` and have the scan apply it; (HTTP status, body)."""
-        described = ", ".join(f"{name}={value:g}" for name, value in values.items())
+        described = printable(", ".join(f"{name}={value:g}" for name, value in values.items()))
         try:
+            self._check_whole_words(values)
             changes = self.map.decode_values(values)
         except WriteRefused as refused:
             return self.refuse(client, 422, refused.reason, f"set {described}")
         status, result = await self._forward(("write",), changes, client)
         self._record(client, f"set {described}", result)
+        if "refused" not in result:
+            self.events.add("change", f"online change from {client}: {described}, applied at cycle "
+                                                 f"{result.get('cycle')}", self.status)   # logged by the runtime
         return status, result
+
+    def acknowledge(self, event_id: int, client: str) -> tuple[int, dict]:
+        """An operator's acknowledge of alarm ``event_id`` (audited); (HTTP status, body)."""
+        event, reason = self.events.acknowledge(event_id, client, self.status)
+        if event is None:
+            return self.refuse(client, 409, reason, f"acknowledge {event_id}")
+        self._said(self.events.events[-1])
+        self._record(client, f"acknowledge alarm {event_id}", {"acknowledged": event_id})
+        return 200, {"acknowledged": event_id, "event": event}
+
+    def _said(self, event: dict) -> None:
+        """Have the runtime write the event to its log (stderr and the rtctl.web logger)."""
+        self._send(("event", event["cycle"], event["t"], event["severity"], event["kind"], event["text"]))
+
+    def _check_whole_words(self, values: dict) -> None:
+        """Refuse a value an integer word cannot hold exactly (1.5 into a word of scale 1), never round it."""
+        by_name = {r.config.name: r.config for r in self.map.holding}
+        for name, value in values.items():
+            c = by_name.get(name)
+            if c is None or c.type not in INTEGER_WORDS or not math.isfinite(value):
+                continue
+            raw = (value - c.offset) / c.scale
+            nearest = round(raw)
+            if abs(raw - nearest) > WHOLE_WORD_TOLERANCE * max(1.0, abs(raw)):
+                low, high = math.floor(raw), math.ceil(raw)
+                unit = f" {c.unit}" if c.unit and c.unit != "1" else ""
+                raise WriteRefused(ILLEGAL_VALUE, f"{name}: {value:g}{unit} is raw {raw:.6g}, not a whole {c.type} word "
+                                      f"(steps of {c.scale:g}{unit}): nearest {low * c.scale + c.offset:g} or "
+                                      f"{high * c.scale + c.offset:g}{unit}; nothing changed")
 
     async def stop(self, client: str) -> tuple[int, dict]:
         """Ask the runtime for a normal stop (safe outputs)."""
@@ -209,8 +288,10 @@ class Hub:
 
     def refuse(self, client: str, status: int, reason: str, what: str = "write") -> tuple[int, dict]:
         """A refusal made here: reported to the runtime's audit log (at most two a second)."""
+        reason = printable(reason)          # it may quote a header or a name the request sent
         result = {"refused": reason, "status": status}
         self._record(client, what, result)
+        self.events.add("refusal", f"{what} from {client} refused ({status}): {reason}", self.status)
         now = time.monotonic()
         if now - self._last_report >= REFUSAL_REPORT_INTERVAL:
             suffix = f" (and {self._unreported} more refusals not reported)" if self._unreported else ""

@@ -7,7 +7,10 @@
   const state = {
     session: null, charts: [], histogram: null, t: [], values: [], paused: false, windowS: 10,
     historyS: 120, ended: false, messages: [], events: null, writable: false, latest: null,
+    lastUpdate: 0, stale: false, leaving: false,
   };
+  // no update for this long (and at least 3 refresh intervals): the page says "no data", never "active"
+  const STALE_MS = 700;
 
   function fmt(v, digits = 5) {
     if (v === null || v === undefined || Number.isNaN(v)) return "–";
@@ -17,6 +20,15 @@
     return Number(v.toPrecision(digits)).toString();
   }
   const us = (ns) => (ns === null || ns === undefined ? null : ns / 1e3);
+  // element ids of a trend signal: its kind and name (an output and a trace may share a name)
+  const signalId = (signal) => `${signal.kind}-${signal.name}`;
+
+  function shownValue(signal, v) {
+    // a code signal (region, mode) by its name from the profile's status: entry, else the number
+    if (!signal.names.length || v === null || v === undefined || Number.isNaN(v)) return fmt(v);
+    const code = Math.round(v);
+    return code >= 0 && code < signal.names.length ? signal.names[code] : fmt(v);
+  }
 
   function element(tag, attrs = {}, ...children) {
     const e = document.createElement(tag);
@@ -37,10 +49,15 @@
     host.textContent = "";
     state.values = signals.map(() => []);
     state.charts = signals.map((signal, i) => {
-      const box = element("div", {class: "chart", id: `chart-${signal.name}`});
+      const box = element("div", {class: "chart", id: `chart-${signalId(signal)}`});
+      const unit = signal.names.length ? "" : ` [${signal.unit}]`;
       const head = element("div", {class: "chart-head"},
-        element("span", {}, `${signal.source}  [${signal.unit}]`),
-        element("span", {class: "value", id: `value-${signal.name}`}, "–"));
+        element("span", {class: "label", id: `label-${signalId(signal)}`}, `${signal.label}${unit}`,
+          element("span", {class: "source"}, `  ${signal.source}`)),
+        element("span", {class: "value", id: `value-${signalId(signal)}`}, "–"));
+      const yValues = signal.names.length
+        ? (u, ticks) => ticks.map((v) => (Number.isInteger(v) ? shownValue(signal, v) : ""))
+        : (u, ticks) => ticks.map((v) => fmt(v, 4));
       box.append(head);
       host.append(box);
       const plot = new uPlot({
@@ -50,7 +67,8 @@
         cursor: {drag: {x: true, y: false, setScale: false}, sync: {key: "rtctl"}},
         series: [{label: "t"}, {label: signal.name, stroke: COLORS[i % COLORS.length], width: 1.5,
                                 spanGaps: false}],
-        axes: [{size: 28, values: (u, ticks) => ticks.map((v) => `${fmt(v, 4)} s`)}, {size: 64}],
+        axes: [{size: 28, values: (u, ticks) => ticks.map((v) => `${fmt(v, 4)} s`)},
+               {size: 72, values: yValues, label: signal.names.length ? "" : signal.unit, labelSize: 14}],
         hooks: {setSelect: [zoomed]},
       }, [[], []], box);
       plot.over.addEventListener("dblclick", () => setPaused(false));
@@ -102,12 +120,29 @@
     if (!t.length) return;
     const last = t.length - 1;
     state.session.signals.forEach((signal, i) => {
-      $(`value-${signal.name}`).textContent = fmt(state.values[i][last]);
+      $(`value-${signalId(signal)}`).textContent = shownValue(signal, state.values[i][last]);
     });
     if (state.paused) return;
     const from = state.windowS > 0 ? firstIndexAtOrAfter(t, t[last] - state.windowS) : 0;
     const x = t.slice(from);
     state.charts.forEach((chart, i) => chart.setData([x, state.values[i].slice(from)]));
+  }
+
+  function download(query) {
+    const link = element("a", {href: `/api/trend.csv${query}`, download: ""});
+    document.body.append(link);
+    link.click();
+    link.remove();
+  }
+
+  function visibleWindow() {
+    // the x range the charts show: the zoomed or paused range, else the live window
+    const scale = state.charts.length ? state.charts[0].scales.x : null;
+    if (scale && scale.min !== null && scale.max !== null && scale.min !== undefined) {
+      return `?from=${scale.min}&to=${scale.max}`;
+    }
+    const t = state.t;
+    return t.length ? `?from=${t[t.length - 1] - state.windowS}&to=${t[t.length - 1]}` : "";
   }
 
   // -- latency histogram ----------------------------------------------------------------
@@ -180,10 +215,11 @@
     const reason = $("reason");
     reason.className = status.state === "fault" ? "reason fault" : "reason";
     reason.textContent = status.state === "fault" ? `fault: ${status.fault}`
-      : status.state === "stopped" ? `stopped: ${status.stop}` : "";
+      : status.state === "stopped" ? `stopped: ${status.stop}`
+      : state.notice && performance.now() < state.notice.until ? state.notice.text : "";
     $("cycle").textContent = status.cycle.toLocaleString("en");
     $("time").textContent = `${status.t.toFixed(3)} s`;
-    $("stop").disabled = !(state.writable && status.state === "active" && !state.ended);
+    setControls(status.state === "active");
 
     const h = status.histograms, c = status.counters;
     const cells = {
@@ -202,6 +238,12 @@
     for (const [name, value] of Object.entries(status.params)) {
       const cell = $(`param-value-${name}`);
       if (cell) cell.textContent = fmt(value, 6);
+      const raw = $(`param-raw-${name}`);
+      const p = state.paramsByName[name];
+      if (raw && p) raw.textContent = `raw ${Math.round((value - p.offset) / p.scale)}`;
+      // an edit starts from the current value: the field follows it until the operator touches it
+      const input = $(`param-input-${name}`);
+      if (input && input.dataset.edited !== "1" && document.activeElement !== input) input.value = fmt(value, 10);
     }
     for (const [name, value] of Object.entries(status.outputs)) $(`output-${name}`).textContent = fmt(value, 6);
     $("outputs-note").hidden = status.state === "active" || status.state === "configured";
@@ -225,6 +267,7 @@
   function buildParams(params) {
     const host = $("params");
     host.textContent = "";
+    state.paramsByName = Object.fromEntries(params.map((p) => [p.name, p]));
     if (!params.length) {
       host.append(element("div", {class: "empty"},
         "no online parameters: the profile's hmi section names no writable param: entry"));
@@ -232,7 +275,8 @@
     }
     const groups = new Map();
     for (const p of params) {
-      const key = p.group || p.name;
+      // element ids: a group's are group-*, a single parameter's param-*: never the same by construction
+      const key = p.group ? `group-${p.group}` : `param-${p.name}`;
       if (!groups.has(key)) groups.set(key, []);
       groups.get(key).push(p);
     }
@@ -242,21 +286,37 @@
         const range = [p.minimum, p.maximum].some((v) => v !== null)
           ? ` ${p.minimum === null ? "" : fmt(p.minimum)}..${p.maximum === null ? "" : fmt(p.maximum)}` : "";
         const check = p.check !== "none" ? ` ${p.check}` : "";
+        const integer = ["int16", "uint16", "int32", "uint32"].includes(p.type);
+        const word = integer ? ` ${p.type} word, steps of ${fmt(p.scale)}` : ` ${p.type}`;
+        const input = element("input", {id: `param-input-${p.name}`, type: "text", inputmode: "decimal",
+                                        "aria-label": `new value of ${p.name} in ${p.unit}`});
+        for (const event of ["focus", "input", "change"]) {
+          input.addEventListener(event, () => { input.dataset.edited = "1"; });
+        }
         box.append(element("div", {class: "param"},
           element("span", {class: "name"}, p.name,
-            element("span", {class: "range"}, ` [${p.unit}]${range}${check}`)),
+            element("span", {class: "range"}, ` [${p.unit}]${range}${check}`),
+            element("span", {class: "word"}, word)),
           element("span", {class: "current", id: `param-value-${p.name}`}, "–"),
-          element("input", {id: `param-input-${p.name}`, type: "text", inputmode: "decimal",
-                            "aria-label": `new value of ${p.name}`})));
+          element("span", {class: "raw", id: `param-raw-${p.name}`}, ""),
+          input));
       }
-      const apply = element("button", {id: `param-apply-${key}`},
-        members.length > 1 ? `Apply group ${key}` : "Apply");
-      const result = element("span", {class: "result", id: `param-result-${key}`});
+      const apply = element("button", {id: `${key.startsWith("group-") ? "group" : "param"}-apply-${key.slice(6)}`},
+        members.length > 1 ? `Apply group ${members[0].group}` : "Apply");
+      const result = element("span", {class: "result",
+                                      id: `${key.startsWith("group-") ? "group" : "param"}-result-${key.slice(6)}`});
       apply.addEventListener("click", () => applyGroup(key, members, result));
       apply.disabled = !state.writable;
       box.append(element("div", {class: "param-actions"}, apply, result));
       host.append(box);
     }
+  }
+
+  function setControls(active) {
+    // Stop and Apply only while the run is active, its updates are fresh, and the page may write
+    const enabled = state.writable && active && !state.ended && !state.stale && !state.leaving;
+    $("stop").disabled = !enabled;
+    for (const button of document.querySelectorAll(".param-actions button")) button.disabled = !enabled;
   }
 
   async function post(path, body) {
@@ -294,6 +354,7 @@
       result.textContent = `refused: ${answer.refused}`;
     } else {
       result.className = "result ok";
+      for (const p of members) delete $(`param-input-${p.name}`).dataset.edited;    // follow the new value
       result.textContent = `applied at cycle ${answer.cycle}: ` + answer.changes.map(
         ([name, value], i) => `${name} ${fmt(answer.before[i], 6)} → ${fmt(value, 6)}`).join(", ");
     }
@@ -303,7 +364,9 @@
     $("stop").disabled = true;
     const answer = await post("/api/stop", {});
     if (answer.refused) {
-      $("reason").textContent = `stop refused: ${answer.refused}`;
+      // kept up for 10 s (the next updates would otherwise clear it at once)
+      state.notice = {text: `stop refused: ${answer.refused}`, until: performance.now() + 10000};
+      $("reason").textContent = state.notice.text;
     } else if (state.latest && state.latest.state === "active") {
       $("reason").textContent = "stop requested…";      // until the run's final status arrives
     }
@@ -311,20 +374,95 @@
 
   // -- the stream -------------------------------------------------------------------------------
   function onUpdate(message) {
+    if (message.run && message.run !== state.session.run) { otherRun(message.run); return; }
     const now = performance.now();
+    state.lastUpdate = now;
+    if (state.stale) {
+      state.stale = false;
+      document.body.classList.remove("stale");
+    }
     state.messages.push(now);
     while (state.messages.length && state.messages[0] < now - 2000) state.messages.shift();
     $("rate").textContent = `${(state.messages.length / 2).toFixed(0)} updates/s`;
     if (message.samples) addSamples(message.samples);
     showStatus(message.status, message.latency);
     if (message.audit) showAudit(message.audit);
+    if (message.events) showEvents(message.events);
     if (message.type === "end") {
       state.ended = true;
       if (state.events) state.events.close();
       $("rate").textContent = "run ended";
-      $("stop").disabled = true;
-      for (const button of document.querySelectorAll(".param-actions button")) button.disabled = true;
+      setControls(false);
+      showVerdict(message.status, message.gone);
     }
+  }
+
+  function showVerdict(status, gone) {
+    const verdict = $("verdict");
+    verdict.hidden = false;
+    if (gone) {
+      $("state").textContent = "runtime gone";
+      $("state").className = "state gone";
+      verdict.textContent = gone;
+      return;
+    }
+    if (!status) { verdict.textContent = "the run ended before its first status"; return; }
+    const why = status.state === "fault" ? `fault: ${status.fault}` : status.stop ? status.stop : status.state;
+    verdict.textContent = `run ${state.session.run} ended ${status.state} at cycle ${status.cycle} ` +
+      `(t = ${status.t.toFixed(3)} s, ${status.counters.overruns} overruns): ${why}. ` +
+      "Final values below; the page is read-only.";
+  }
+
+  function watchFreshness() {
+    // the age of the last update, and "no data" when the feed stops (web process or runtime gone)
+    const age = performance.now() - state.lastUpdate;
+    const label = $("age");
+    if (state.ended) {
+      label.textContent = "final state";
+      label.className = "age";
+      return;
+    }
+    label.textContent = state.lastUpdate ? `updated ${(age / 1000).toFixed(1)} s ago` : "no update yet";
+    const limit = Math.max(STALE_MS, 3000 * state.session.refresh);
+    if (age > limit && !state.stale && !state.leaving) {
+      state.stale = true;
+      document.body.classList.add("stale");
+      $("state").textContent = "no data";
+      $("state").className = "state stale";
+      $("reason").className = "reason fault";
+      $("reason").textContent = "no update from the runtime: it or its dashboard is gone; " +
+        "the values shown are the last received, not live";
+      $("rate").textContent = "no data";
+      setControls(false);
+    }
+    label.className = state.stale ? "age stale" : "age";
+  }
+
+  function otherRun(run) {
+    // this address now serves another run: never mix its data into this page's; load it afresh
+    if (state.leaving) return;
+    state.leaving = true;
+    if (state.events) state.events.close();
+    setControls(false);
+    $("state").textContent = "another run";
+    $("state").className = "state stale";
+    $("reason").textContent = `this address now serves run ${run} (this page showed ${state.session.run}): reloading`;
+    setTimeout(() => window.location.reload(), 1000);
+  }
+
+  // the alarms and events list (static/alarms.js), drawn with this page's helpers
+  const alarms = window.rtctlAlarms({$, element, post, writable: () => state.writable});
+  const showEvents = alarms.show;
+
+  function refusedSlot(reason) {
+    // the server gave this page no live stream: say so, and never show the last values as live
+    state.events.close();
+    state.leaving = true;
+    setControls(false);
+    $("state").textContent = "not live";
+    $("state").className = "state fault";
+    $("reason").textContent = reason;
+    $("rate").textContent = "no updates";
   }
 
   let frame = 0;
@@ -333,7 +471,9 @@
   }
 
   async function start() {
-    const session = await (await fetch("/api/session", {cache: "no-store"})).json();
+    const answer = await fetch("/api/session", {cache: "no-store"});
+    const session = await answer.json();
+    if (session.refused) throw new Error(`no session: ${session.refused}`);
     state.session = session;
     state.historyS = session.history;
     state.writable = session.mode !== "read-only";
@@ -346,6 +486,8 @@
     $("token").hidden = session.mode !== "token";
     $("stop").addEventListener("click", stop);
     $("pause").addEventListener("click", () => setPaused(!state.paused));
+    $("csv-window").addEventListener("click", () => download(visibleWindow()));
+    $("csv-all").addEventListener("click", () => download(""));
     $("window").addEventListener("change", (e) => { state.windowS = Number(e.target.value); setPaused(false); });
     buildCharts(session.signals);
     buildTables(session.outputs);
@@ -355,13 +497,23 @@
     addSamples(snapshot.samples);
     showStatus(snapshot.status, snapshot.latency);
     showAudit(snapshot.audit);
+    showEvents(snapshot.events);
     drawTrends();
     if (snapshot.ended) {
-      onUpdate({type: "end", status: snapshot.status, latency: snapshot.latency});
+      onUpdate({type: "end", run: snapshot.run, status: snapshot.status, latency: snapshot.latency,
+                gone: snapshot.gone});
       return;
     }
-    state.events = new EventSource("/api/events");
-    state.events.onmessage = (event) => { onUpdate(JSON.parse(event.data)); scheduleDraw(); };
+    state.lastUpdate = performance.now();
+    setInterval(watchFreshness, 100);
+    state.events = new EventSource(`/api/events?session=${encodeURIComponent(session.session)}`);
+    state.events.onmessage = (event) => {
+      const message = JSON.parse(event.data);
+      if (message.run && message.run !== session.run) { otherRun(message.run); return; }
+      if (message.type === "refused") { refusedSlot(message.reason); return; }
+      onUpdate(message);
+      scheduleDraw();
+    };
     window.addEventListener("resize", () => {
       for (const chart of state.charts) chart.setSize({width: chartWidth(), height: chart.height});
     });
