@@ -45,7 +45,6 @@ import dataclasses
 import functools
 import hashlib
 import importlib
-import importlib.metadata
 import importlib.util
 import inspect
 import os
@@ -57,6 +56,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from rtctl import entry_points
 from rtctl.errors import ConfigError, RtctlError
 
 #: kind -> entry-point group
@@ -138,18 +138,27 @@ class Plugin:
 
 # -- entry points ----------------------------------------------------------------------------
 
-@functools.cache
 def _entry_points(kind: str) -> dict[str, tuple[Plugin, ...]]:
     """Every entry point of ``kind``'s group by name (several when distributions clash)."""
-    found: dict[str, list[Plugin]] = {}
-    for point in importlib.metadata.entry_points(group=GROUPS[kind]):
-        dist = getattr(point, "dist", None)
-        dist_name = dist.metadata["Name"] if dist is not None else "?"
-        origin = "built-in" if dist_name == BUILT_IN else f"package {dist_name} {dist.version if dist else '?'}"
-        plugin = Plugin(kind, point.name, point.value, origin)
-        if plugin not in found.setdefault(point.name, []):
-            found[point.name].append(plugin)
-    return {name: tuple(sorted(plugins, key=lambda p: p.origin != "built-in")) for name, plugins in found.items()}
+    return _all_entry_points()[kind]
+
+
+@functools.cache
+def _all_entry_points() -> dict[str, dict[str, tuple[Plugin, ...]]]:
+    """The entry points of every kind, read in one pass over the installed distributions.
+
+    One pass, not one per group (a run looks up a plant, a program and a
+    transport), kept on disk between runs by :mod:`rtctl.entry_points`.
+    """
+    kinds = {group: kind for kind, group in GROUPS.items()}
+    found: dict[str, dict[str, list[Plugin]]] = {kind: {} for kind in GROUPS}
+    for group, name, value, dist_name, version in entry_points.read(tuple(GROUPS.values())):
+        origin = "built-in" if dist_name == BUILT_IN else f"package {dist_name} {version}"
+        plugin = Plugin(kinds[group], name, value, origin)
+        if plugin not in found[plugin.kind].setdefault(name, []):
+            found[plugin.kind][name].append(plugin)
+    return {kind: {name: tuple(sorted(claims, key=lambda p: p.origin != "built-in")) for name, claims in names.items()}
+            for kind, names in found.items()}
 
 
 def available(kind: str) -> list[Plugin]:
