@@ -14,10 +14,10 @@ rewritten.  A cache that cannot be read or written is simply not used.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import sys
+import zlib
 from pathlib import Path
 
 #: bump when the file's layout changes
@@ -47,7 +47,7 @@ def _cache_file() -> Path | None:
         os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"), "rtctl")
     if base.startswith("~"):     # no home directory to expand: no cache
         return None
-    tag = hashlib.sha256(f"{sys.prefix}\0{sys.executable}".encode()).hexdigest()[:16]
+    tag = f"{zlib.crc32(f'{sys.prefix}{chr(0)}{sys.executable}'.encode()):08x}"   # zlib: imported anyway
     return Path(base) / f"entry-points-{tag}.json"
 
 

@@ -43,7 +43,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import hashlib
 import importlib
 import importlib.util
 import inspect
@@ -414,6 +413,8 @@ def _same_file(a: Path, b: Path) -> bool:
 
 def _same_bytes(a: Path, b: Path) -> bool:
     """A copy of the same file (a Dask worker's uploaded copy of a profile-relative module)."""
+    import hashlib
+
     try:
         return hashlib.sha256(a.read_bytes()).digest() == hashlib.sha256(b.read_bytes()).digest()
     except OSError:
