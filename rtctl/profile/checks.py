@@ -1,11 +1,12 @@
 """Consistency checks across the fields of a loaded profile (ranges that field metadata cannot state).
 
 The loader runs these after converting every field, so a profile that loads
-has: at least one input and one output channel; scaling ranges that are not
+has: channel signals and initial states its built plant has (when it has one);
+at least one input and one output channel; scaling ranges that are not
 empty; output limits in order; every ``safe`` value inside its channel's
 limits; reconnect back-off bounds in order; an overvoltage rule whose
 continuous limit is below its peak; HMI ranges in order; ``experiments`` and
-``design`` naming modules that exist.  Each failure is one
+``design`` naming modules that exist; ``settle`` naming its channels.  Each failure is one
 line naming the key path (``error(keypath, expected, found)`` adds the file
 and line).
 """
@@ -22,6 +23,41 @@ from rtctl.profile.schema import Profile
 ErrorFactory = Callable[[tuple, str, Any], Exception]
 
 
+def check_plant_names(profile: Profile, error: ErrorFactory) -> None:
+    """Channel signals and initial states name what the built plant measures, takes and holds.
+
+    The names come from a built plant (:func:`rtctl.plant.build`): a generic
+    plant's follow from its ``params``.  A profile without a plant has none to check.
+    """
+    if profile.plant is None:
+        return
+    from rtctl.plant import build
+
+    model = build(profile)
+    for i, channel in enumerate(profile.io.inputs):
+        if channel.source not in model.output_names:
+            raise error(("io", "inputs", i, "signal"),
+                        f"a signal the {model.model} plant measures ({', '.join(model.output_names)})", channel.source)
+    for i, channel in enumerate(profile.io.outputs):
+        if channel.source not in model.input_names:
+            raise error(("io", "outputs", i, "signal"),
+                        f"an input of the {model.model} plant ({', '.join(model.input_names)})", channel.source)
+    for state in (profile.plant.initial or {}):
+        if state not in model.state_names:
+            raise error(("plant", "initial", state), f"a state of {model.model} ({', '.join(model.state_names)})",
+                        state)
+
+
+def _check_settle(profile: Profile, error: ErrorFactory) -> None:
+    """``settle.signal`` and a signal ``settle.setpoint`` name channels the profile has (trace: is checked at start)."""
+    channels = [f"input:{c.name}" for c in profile.io.inputs] + [f"output:{c.name}" for c in profile.io.outputs]
+    watch = profile.settle
+    for key in ("signal", "setpoint"):
+        value = getattr(watch, key)
+        if isinstance(value, str) and not value.startswith("trace:") and value not in channels:
+            raise error(("settle", key), f"a channel ({', '.join(channels)}) or trace:NAME", value)
+
+
 def check_profile(profile: Profile, error: ErrorFactory) -> None:
     """Raise ``error(...)`` for the first inconsistent setting of ``profile``."""
     io = profile.io
@@ -30,11 +66,13 @@ def check_profile(profile: Profile, error: ErrorFactory) -> None:
             raise error(("io", section), "at least one channel", "<an empty list>")
         for i, channel in enumerate(getattr(io, section)):
             _check_channel(channel, ("io", section, i), error)
+    if profile.settle is not None:
+        _check_settle(profile, error)
     fault = io.fault
     if fault.reconnect_min > fault.reconnect_max:
         raise error(("io", "fault", "reconnect_max"), f"a value >= reconnect_min ({fault.reconnect_min:g} s)",
                     fault.reconnect_max)
-    for i, disturbance in enumerate(profile.plant.disturbances):
+    for i, disturbance in enumerate(profile.plant.disturbances if profile.plant else ()):
         if disturbance.end is not None and disturbance.end < disturbance.start:
             raise error(("plant", "disturbances", i, "end"), f"a time >= start ({disturbance.start:g} s)",
                         disturbance.end)

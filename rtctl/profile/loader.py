@@ -21,8 +21,8 @@ from typing import Any, Literal
 import yaml
 
 from rtctl import plugins
-from rtctl.errors import ConfigError
-from rtctl.profile.checks import check_profile
+from rtctl.errors import ConfigError, FieldError
+from rtctl.profile.checks import check_plant_names, check_profile
 from rtctl.profile.schema import ControllerConfig, PlantConfig, Profile
 from rtctl.units import parse_quantity
 
@@ -428,6 +428,8 @@ class _Converter:
             kwargs[name] = self.convert(value[name], field_type, sub, dict(field.metadata), unit)
         try:
             return tp(**kwargs)
+        except FieldError as exc:
+            raise self.error(keypath + exc.key, exc.expected, exc.found) from None
         except Exception as exc:
             user = plugins.user_code_error(tp, exc, *self.plugins_of.get(tp, ()))
             if user is not None:        # a user's Params refused its settings: its traceback, behind the line
@@ -471,30 +473,18 @@ def _check_cross_references(profile: Profile, converter: _Converter) -> None:
     for i, name in enumerate(names):
         if name in names[:i]:
             raise converter.error(("io",), "unique channel names", name)
-    try:
-        model = plugins.resolve("plant", profile.plant.model, profile.path)
-    except ConfigError as exc:
-        raise converter.plugin_error(("plant", "model"), exc) from None
+    if profile.plant is not None:
+        try:
+            plugins.resolve("plant", profile.plant.model, profile.path)
+        except ConfigError as exc:
+            raise converter.plugin_error(("plant", "model"), exc) from None
     try:
         scheme = profile.io.backend.split("://", 1)[0]
         if not plugins.find("transport", scheme, profile.path).is_built_in:
             plugins.resolve("transport", scheme, profile.path)  # a user's: imported and checked now
     except ConfigError as exc:
         raise converter.plugin_error(("io", "backend"), exc) from None
-    for i, channel in enumerate(profile.io.inputs):
-        if channel.source not in model.output_names:
-            raise converter.error(("io", "inputs", i, "signal"),
-                                  f"a signal the {model.model} plant measures ({', '.join(model.output_names)})",
-                                  channel.source)
-    for i, channel in enumerate(profile.io.outputs):
-        if channel.source not in model.input_names:
-            raise converter.error(("io", "outputs", i, "signal"),
-                                  f"an input of the {model.model} plant ({', '.join(model.input_names)})",
-                                  channel.source)
-    for state in (profile.plant.initial or {}):
-        if state not in model.state_names:
-            raise converter.error(("plant", "initial", state),
-                                  f"a state of {model.model} ({', '.join(model.state_names)})", state)
+    check_plant_names(profile, converter.error)
 
 
 def _check_watched_signals(profile: Profile, converter: _Converter) -> None:
