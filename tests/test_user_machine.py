@@ -95,6 +95,7 @@ def check_runs_fast_and_settles(python, profile: Path) -> None:
                    cwd=profile.parent)
     assert result.returncode == 0, result.stderr
     assert "stopped: duration reached" in result.stdout
+    assert "verdict: settles in " in result.stdout, result.stdout
     assert abs(final_level(log) - 0.5) < 0.01
 
 

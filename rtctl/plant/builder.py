@@ -23,8 +23,8 @@ def build(profile: Any, params: Any = None) -> PlantModel:
         When the profile has no ``plant:`` section (see :func:`require`).
     """
     require(profile)
-    model = plugins.resolve("plant", profile.plant.model, profile.path)
-    return model(profile.plant.params if params is None else params)
+    return plugins.build("plant", profile.plant.model, profile.path,
+                         profile.plant.params if params is None else params, key=("plant", "model"))
 
 
 def require(profile: Any, what: str = "a simulated run") -> None:

@@ -42,6 +42,7 @@ io:
     modbus-tcp:
       inputs: [{{signal: level, address: 0, type: uint16}}]
       outputs: [{{signal: pump_voltage, address: 10, type: uint16}}]
+settle: {{signal: input:level, setpoint: 0.5 m, band: 2 %}}
 controller: pi
 controllers:
   pi:

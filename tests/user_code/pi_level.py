@@ -14,8 +14,8 @@ class Params:
     """Set point, gains and the pump's range."""
 
     setpoint: float = quantity("m", 0.5, minimum=0.0, doc="level set point")
-    proportional_gain: float = number(40.0, minimum=0.0, doc="pump volts per metre of level error, V/m")
-    integral_time: float = quantity("s", 5.0, minimum=0.0, exclusive_minimum=True, doc="reset time")
+    proportional_gain: float = number(100.0, minimum=0.0, doc="pump volts per metre of level error, V/m")
+    integral_time: float = quantity("s", 3.0, minimum=0.0, exclusive_minimum=True, doc="reset time")
     output_low: float = quantity("V", 0.0, doc="lowest pump voltage")
     output_high: float = quantity("V", 10.0, doc="highest pump voltage")
     high_alarm: float = quantity("m", 0.95, doc="level that trips the program's fault")
