@@ -49,13 +49,13 @@ import inspect
 import os
 import sys
 import traceback
-import types
 import typing
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from rtctl import entry_points
+from rtctl.plugin_params import params_problem
 from rtctl.errors import ConfigError, RtctlError
 
 #: kind -> entry-point group
@@ -240,7 +240,7 @@ def params_type(kind: str, reference: str, origin: str | os.PathLike | None = No
     if not (isinstance(params, type) and dataclasses.is_dataclass(params)):
         raise PluginError(f"{WORDS[kind]} {_quoted(reference)}: its Params is {_described(params)}, expected a dataclass "
                           "(@dataclass(frozen=True, kw_only=True) with fields from rtctl.api)")
-    problem = _params_problem(params)
+    problem = params_problem(params)
     if problem:
         raise PluginError(f"{WORDS[kind]} {_quoted(reference)}: {params.__module__}.{params.__qualname__} {problem}")
     return params
@@ -467,55 +467,6 @@ def _check_type(plugin: Plugin, target: Any) -> None:
     elif not callable(target):
         raise PluginError(f"{word} {_quoted(plugin.name)}: expected a {base.__name__} subclass or a factory function, "
                           f"found {_described(target)}")
-
-
-#: the field types a profile value converts to (rtctl.profile.loader), besides Literal, unions with None,
-#: tuples, dict[str, X] and nested dataclasses
-_SCALARS = (bool, int, float, str)
-
-
-@functools.cache
-def _params_problem(params: type) -> str:
-    """Why the loader cannot fill ``params`` from a profile ("" when it can)."""
-    try:
-        hints = typing.get_type_hints(params)
-    except Exception as exc:  # an annotation naming something that is not imported
-        return f"has an annotation that does not resolve ({type(exc).__name__}: {exc})"
-    for field in dataclasses.fields(params):
-        if not field.init:
-            continue
-        bad = _unconvertible(hints.get(field.name, Any))
-        if bad is not None:
-            return (f"field {field.name!r} has type {_type_name(bad)}, which a profile value cannot give "
-                    "(expected bool, int, float, str, Literal[...], tuple[...], dict[str, ...], X | None "
-                    "or a dataclass of these)")
-    return ""
-
-
-def _unconvertible(tp: Any, depth: int = 0) -> Any:
-    """The part of type ``tp`` the profile loader cannot convert to, or None."""
-    if tp is Any or tp in _SCALARS or depth > 8:
-        return None
-    origin, args = typing.get_origin(tp), typing.get_args(tp)
-    if origin is typing.Literal:
-        return None
-    if origin in (typing.Union, types.UnionType):
-        options = [a for a in args if a is not type(None)]
-        return tp if len(options) != 1 else _unconvertible(options[0], depth + 1)
-    if origin is tuple:
-        inner = args[:1] if len(args) == 2 and args[1] is Ellipsis else args
-        return next((bad for a in inner if (bad := _unconvertible(a, depth + 1)) is not None), None) if inner else tp
-    if origin is dict:
-        if not args or args[0] is not str:
-            return tp
-        return _unconvertible(args[1], depth + 1)
-    if isinstance(tp, type) and dataclasses.is_dataclass(tp):
-        return None if not _params_problem(tp) else tp
-    return tp
-
-
-def _type_name(tp: Any) -> str:
-    return tp.__qualname__ if isinstance(tp, type) and not typing.get_args(tp) else repr(tp).replace("typing.", "")
 
 
 def _quoted(text: Any, limit: int = 120) -> str:
