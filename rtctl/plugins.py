@@ -43,20 +43,19 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import hashlib
 import importlib
-import importlib.metadata
 import importlib.util
 import inspect
 import os
 import sys
 import traceback
-import types
 import typing
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from rtctl import entry_points
+from rtctl.plugin_params import params_problem
 from rtctl.errors import ConfigError, RtctlError
 
 #: kind -> entry-point group
@@ -138,18 +137,27 @@ class Plugin:
 
 # -- entry points ----------------------------------------------------------------------------
 
-@functools.cache
 def _entry_points(kind: str) -> dict[str, tuple[Plugin, ...]]:
     """Every entry point of ``kind``'s group by name (several when distributions clash)."""
-    found: dict[str, list[Plugin]] = {}
-    for point in importlib.metadata.entry_points(group=GROUPS[kind]):
-        dist = getattr(point, "dist", None)
-        dist_name = dist.metadata["Name"] if dist is not None else "?"
-        origin = "built-in" if dist_name == BUILT_IN else f"package {dist_name} {dist.version if dist else '?'}"
-        plugin = Plugin(kind, point.name, point.value, origin)
-        if plugin not in found.setdefault(point.name, []):
-            found[point.name].append(plugin)
-    return {name: tuple(sorted(plugins, key=lambda p: p.origin != "built-in")) for name, plugins in found.items()}
+    return _all_entry_points()[kind]
+
+
+@functools.cache
+def _all_entry_points() -> dict[str, dict[str, tuple[Plugin, ...]]]:
+    """The entry points of every kind, read in one pass over the installed distributions.
+
+    One pass, not one per group (a run looks up a plant, a program and a
+    transport), kept on disk between runs by :mod:`rtctl.entry_points`.
+    """
+    kinds = {group: kind for kind, group in GROUPS.items()}
+    found: dict[str, dict[str, list[Plugin]]] = {kind: {} for kind in GROUPS}
+    for group, name, value, dist_name, version in entry_points.read(tuple(GROUPS.values())):
+        origin = "built-in" if dist_name == BUILT_IN else f"package {dist_name} {version}"
+        plugin = Plugin(kinds[group], name, value, origin)
+        if plugin not in found[plugin.kind].setdefault(name, []):
+            found[plugin.kind][name].append(plugin)
+    return {kind: {name: tuple(sorted(claims, key=lambda p: p.origin != "built-in")) for name, claims in names.items()}
+            for kind, names in found.items()}
 
 
 def available(kind: str) -> list[Plugin]:
@@ -232,7 +240,7 @@ def params_type(kind: str, reference: str, origin: str | os.PathLike | None = No
     if not (isinstance(params, type) and dataclasses.is_dataclass(params)):
         raise PluginError(f"{WORDS[kind]} {_quoted(reference)}: its Params is {_described(params)}, expected a dataclass "
                           "(@dataclass(frozen=True, kw_only=True) with fields from rtctl.api)")
-    problem = _params_problem(params)
+    problem = params_problem(params)
     if problem:
         raise PluginError(f"{WORDS[kind]} {_quoted(reference)}: {params.__module__}.{params.__qualname__} {problem}")
     return params
@@ -405,6 +413,8 @@ def _same_file(a: Path, b: Path) -> bool:
 
 def _same_bytes(a: Path, b: Path) -> bool:
     """A copy of the same file (a Dask worker's uploaded copy of a profile-relative module)."""
+    import hashlib
+
     try:
         return hashlib.sha256(a.read_bytes()).digest() == hashlib.sha256(b.read_bytes()).digest()
     except OSError:
@@ -462,55 +472,6 @@ def _check_type(plugin: Plugin, target: Any) -> None:
     elif not callable(target):
         raise PluginError(f"{word} {_quoted(plugin.name)}: expected a {base.__name__} subclass or a factory function, "
                           f"found {_described(target)}")
-
-
-#: the field types a profile value converts to (rtctl.profile.loader), besides Literal, unions with None,
-#: tuples, dict[str, X] and nested dataclasses
-_SCALARS = (bool, int, float, str)
-
-
-@functools.cache
-def _params_problem(params: type) -> str:
-    """Why the loader cannot fill ``params`` from a profile ("" when it can)."""
-    try:
-        hints = typing.get_type_hints(params)
-    except Exception as exc:  # an annotation naming something that is not imported
-        return f"has an annotation that does not resolve ({type(exc).__name__}: {exc})"
-    for field in dataclasses.fields(params):
-        if not field.init:
-            continue
-        bad = _unconvertible(hints.get(field.name, Any))
-        if bad is not None:
-            return (f"field {field.name!r} has type {_type_name(bad)}, which a profile value cannot give "
-                    "(expected bool, int, float, str, Literal[...], tuple[...], dict[str, ...], X | None "
-                    "or a dataclass of these)")
-    return ""
-
-
-def _unconvertible(tp: Any, depth: int = 0) -> Any:
-    """The part of type ``tp`` the profile loader cannot convert to, or None."""
-    if tp is Any or tp in _SCALARS or depth > 8:
-        return None
-    origin, args = typing.get_origin(tp), typing.get_args(tp)
-    if origin is typing.Literal:
-        return None
-    if origin in (typing.Union, types.UnionType):
-        options = [a for a in args if a is not type(None)]
-        return tp if len(options) != 1 else _unconvertible(options[0], depth + 1)
-    if origin is tuple:
-        inner = args[:1] if len(args) == 2 and args[1] is Ellipsis else args
-        return next((bad for a in inner if (bad := _unconvertible(a, depth + 1)) is not None), None) if inner else tp
-    if origin is dict:
-        if not args or args[0] is not str:
-            return tp
-        return _unconvertible(args[1], depth + 1)
-    if isinstance(tp, type) and dataclasses.is_dataclass(tp):
-        return None if not _params_problem(tp) else tp
-    return tp
-
-
-def _type_name(tp: Any) -> str:
-    return tp.__qualname__ if isinstance(tp, type) and not typing.get_args(tp) else repr(tp).replace("typing.", "")
 
 
 def _quoted(text: Any, limit: int = 120) -> str:

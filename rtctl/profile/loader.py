@@ -473,13 +473,18 @@ def _check_cross_references(profile: Profile, converter: _Converter) -> None:
     for i, name in enumerate(names):
         if name in names[:i]:
             raise converter.error(("io",), "unique channel names", name)
-    check_plant_names(profile, converter.error)
+    if profile.plant is not None:
+        try:
+            plugins.resolve("plant", profile.plant.model, profile.path)
+        except ConfigError as exc:
+            raise converter.plugin_error(("plant", "model"), exc) from None
     try:
         scheme = profile.io.backend.split("://", 1)[0]
         if not plugins.find("transport", scheme, profile.path).is_built_in:
             plugins.resolve("transport", scheme, profile.path)  # a user's: imported and checked now
     except ConfigError as exc:
         raise converter.plugin_error(("io", "backend"), exc) from None
+    check_plant_names(profile, converter.error)
     if profile.machine is not None:
         try:
             plugins.resolve("machine", profile.machine, profile.path)
