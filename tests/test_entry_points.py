@@ -1,4 +1,4 @@
-"""The entry-point cache (rtctl/entry_points.py): what it reads equals importlib.metadata, and it is read again
+"""The entry-point cache (rtctl/plugins/entry_points.py): what it reads equals importlib.metadata, and it is read again
 when a distribution is added to the search path."""
 
 from __future__ import annotations
@@ -6,7 +6,7 @@ from __future__ import annotations
 import importlib.metadata
 import sys
 
-from rtctl import entry_points
+from rtctl.plugins import entry_points
 
 GROUPS = ("rtctl.plants", "rtctl.programs", "rtctl.transports", "rtctl.machines")
 

@@ -137,31 +137,22 @@ class CTUD(_Counter):
 
     def update(self, cu: bool, cd: bool, r: bool = False, ld: bool = False) -> bool:
         """One scan with inputs CU, CD, R, LD; returns QU (CV >= PV); QD (CV <= 0) is :attr:`qd`."""
-        if cu is self._cu and cd is self._cd and not (r or ld):  # no input changed: nothing to count
+        last_cu, last_cd = self._cu, self._cd
+        if cu is last_cu and cd is last_cd and not (r or ld):  # no input changed: nothing to count
             return self._qu
-        if cu:
-            if self._cu:
-                up = False
-            else:
-                self._cu = up = True
-        else:
-            up = self._cu = False
-        if cd:
-            if self._cd:
-                down = False
-            else:
-                self._cd = down = True
-        else:
-            down = self._cd = False
+        self._cu, self._cd = cu, cd
         if r:
             self.cv = 0
         elif ld:
             self.cv = self.preset_value
-        elif up:
-            if not down and self.cv < self.cv_max:
-                self.cv += 1
-        elif down and self.cv > self.cv_min:
+        elif cu and not last_cu:                      # CU rising: count up, unless CD rose too or at the top
+            if (cd and not last_cd) or self.cv >= self.cv_max:
+                return self._qu
+            self.cv += 1
+        elif cd and not last_cd and self.cv > self.cv_min:
             self.cv -= 1
+        else:
+            return self._qu
         self._qu = qu = self.cv >= self.preset_value
         return qu
 

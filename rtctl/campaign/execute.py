@@ -19,7 +19,7 @@ from rtctl.campaign.results import ResultsWriter, finished_ids, schema
 from rtctl.campaign.runner import run_trial
 from rtctl.campaign.spec import Campaign
 from rtctl.campaign.trials import Trial, parameter_columns, setup_of
-from rtctl.plugin_files import user_files
+from rtctl.plugins.files import user_files
 
 
 @dataclass

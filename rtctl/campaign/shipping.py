@@ -3,7 +3,7 @@
 A campaign whose profile names ``./tank_plant.py:Tank`` or a module beside it
 (``tank_plant:Tank``) needs those files on every worker, which may be another
 machine.  :class:`UserModules` is a Dask worker plugin that carries them
-(:func:`rtctl.plugin_files.user_files`), writes them under the worker's local
+(:func:`rtctl.plugins.files.user_files`), writes them under the worker's local
 directory, puts that folder first on the worker's ``sys.path`` and tells
 :mod:`rtctl.plugins` where the copies of each original folder are, so the
 worker imports them by the same module names: when it unpickles a trial
@@ -39,7 +39,7 @@ class UserModules(WorkerPlugin):
     Parameters
     ----------
     files
-        ``{original folder: {relative path: bytes}}`` as :func:`rtctl.plugin_files.user_files` returns.
+        ``{original folder: {relative path: bytes}}`` as :func:`rtctl.plugins.files.user_files` returns.
     """
 
     def __init__(self, files: dict[str, dict[str, bytes]]) -> None:

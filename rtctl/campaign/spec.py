@@ -49,7 +49,8 @@ from rtctl import plugins
 from rtctl.plant import build
 from rtctl.errors import ConfigError
 from rtctl.profile.fields import number, option, quantity
-from rtctl.profile.loader import _Converter, _read_yaml, find_profile, load_profile
+from rtctl.profile.loader import _Converter, find_profile, load_profile
+from rtctl.profile.yaml_source import read_yaml
 from rtctl.profile.schema import Disturbance, Profile
 
 DEFAULT_CONTROLLER = "default"
@@ -147,7 +148,7 @@ class Campaign:
 
 def load_campaign(path: str, overrides: dict[str, Any] | None = None) -> Campaign:
     """Read, validate and resolve a campaign spec; ``overrides`` replace top-level keys (CLI flags)."""
-    data, marks = _read_yaml(Path(path))
+    data, marks = read_yaml(Path(path))
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: a campaign spec must be a mapping, found {type(data).__name__}")
     data = {**data, **(overrides or {})}

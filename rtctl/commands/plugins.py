@@ -17,7 +17,7 @@ import json
 from typing import Any
 
 from rtctl import plugins
-from rtctl.plugin_files import references
+from rtctl.plugins.files import references
 from rtctl.errors import ConfigError
 
 #: kind -> heading of its section

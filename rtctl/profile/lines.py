@@ -10,7 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from rtctl.errors import ConfigError
-from rtctl.profile.loader import _dotted, _read_yaml
+from rtctl.profile.yaml_source import dotted, read_yaml
 
 
 def key_where(path: str, keypath: tuple) -> str:
@@ -21,11 +21,11 @@ def key_where(path: str, keypath: tuple) -> str:
     """
     line = None
     try:
-        _, marks = _read_yaml(Path(path))
+        _, marks = read_yaml(Path(path))
     except ConfigError:
         marks = {}
     for n in range(len(keypath), 0, -1):
         if keypath[:n] in marks:
             line = marks[keypath[:n]]
             break
-    return f"{path}:{line}: {_dotted(keypath)}" if line else f"{path}: {_dotted(keypath)}"
+    return f"{path}:{line}: {dotted(keypath)}" if line else f"{path}: {dotted(keypath)}"

@@ -18,11 +18,11 @@ import typing
 from pathlib import Path
 from typing import Any, Literal
 
-import yaml
 
 from rtctl import plugins
 from rtctl.errors import ConfigError, FieldError
 from rtctl.profile.checks import check_plant_names, check_profile
+from rtctl.profile.yaml_source import dotted, read_yaml
 from rtctl.profile.schema import ControllerConfig, PlantConfig, Profile
 from rtctl.units import parse_quantity
 
@@ -83,7 +83,7 @@ def load_profile(name_or_path: str, overrides: dict[str, Any] | None = None) -> 
         (e.g. a tuning result or ``{"io": {"backend": URL}}``).
     """
     path = find_profile(name_or_path)
-    data, marks = _read_yaml(path)
+    data, marks = read_yaml(path)
     if overrides:
         data = _merge(data, overrides)
     converter = _Converter(str(path), marks)
@@ -97,7 +97,7 @@ def load_profile(name_or_path: str, overrides: dict[str, Any] | None = None) -> 
 
 def read_override(path: str) -> dict[str, Any]:
     """A profile override file (e.g. what ``rtctl tune --output`` writes): a YAML mapping."""
-    data, _ = _read_yaml(Path(path))
+    data, _ = read_yaml(Path(path))
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: an override must be a mapping of profile keys, found {type(data).__name__}")
     return data
@@ -138,134 +138,11 @@ def convert_field(params_type: type, name: str, text: str, where: str) -> Any:
 def locate(path: str, keypath: tuple) -> str:
     """``file:line: dotted.key`` of ``keypath`` in the profile at ``path`` (for errors found after loading)."""
     try:
-        _, marks = _read_yaml(Path(path))
+        _, marks = read_yaml(Path(path))
     except ConfigError:
         marks = {}
     where = _Converter(path, marks).error(keypath, "", "").args[0].split(": ", 1)[0]
-    return f"{where}: {_dotted(keypath)}"
-
-
-# -- YAML with line numbers -----------------------------------------------------------
-
-#: the largest profile file read, bytes, and the most YAML nodes (after aliases) and nesting levels in it
-MAX_PROFILE_BYTES = 4 * 1024 * 1024
-MAX_NODES = 200_000
-MAX_DEPTH = 64
-
-_MAP_TAG = "tag:yaml.org,2002:map"
-_SEQ_TAG = "tag:yaml.org,2002:seq"
-_MERGE_TAG = "tag:yaml.org,2002:merge"
-#: the scalar tags a profile may carry (plain YAML values); anything else (``!foo``, ``!!python/...``) is refused
-_TIMESTAMP_TAG = "tag:yaml.org,2002:timestamp"
-_SCALAR_TAGS = {f"tag:yaml.org,2002:{name}" for name in ("str", "int", "float", "bool", "null")}
-
-
-def _read_yaml(path: Path) -> tuple[Any, dict[tuple, int]]:
-    text = _read_text(path)
-    try:
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"{path}:{mark.line + 1}" if mark else str(path)
-        problem = getattr(exc, "problem", None) or str(exc)
-        raise ConfigError(f"{where}: malformed YAML: {problem}") from None
-    except RecursionError:
-        raise ConfigError(f"{path}: top level: expected at most {MAX_DEPTH} levels of nesting, "
-                          "found far deeper nesting") from None
-    if node is None:
-        raise ConfigError(f"{path}: the profile is empty")
-    marks: dict[tuple, int] = {}
-    return _Builder(path, marks).build(node, ()), marks
-
-
-def _read_text(path: Path) -> str:
-    """The file as UTF-8 text; a binary, non-UTF-8 or oversized file is one ConfigError line."""
-    try:
-        with open(path, "rb") as handle:
-            data = handle.read(MAX_PROFILE_BYTES + 1)
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read profile: {exc.strerror or exc}") from None
-    if len(data) > MAX_PROFILE_BYTES:
-        raise ConfigError(f"{path}: expected a profile of at most {MAX_PROFILE_BYTES // 1024 // 1024} MiB, "
-                          "found a larger file")
-    if data.startswith((b"\xff\xfe", b"\xfe\xff")):
-        raise ConfigError(f"{path}: expected UTF-8 text, found UTF-16 (a byte-order mark); save it as UTF-8")
-    if b"\x00" in data:
-        raise ConfigError(f"{path}: expected UTF-8 text, found a binary file (NUL byte at offset {data.index(0)})")
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        line = data[:exc.start].count(b"\n") + 1
-        raise ConfigError(f"{path}:{line}: expected UTF-8 text, found byte 0x{data[exc.start]:02x} "
-                          f"(latin-1 or another encoding?); save it as UTF-8") from None
-    return text.removeprefix("\ufeff")
-
-
-_CONSTRUCTOR = yaml.constructor.SafeConstructor()
-
-
-class _Builder:
-    """YAML nodes -> plain Python values, recording each key path's line; merge keys ``<<`` resolved.
-
-    Bounded: at most :data:`MAX_DEPTH` levels and :data:`MAX_NODES` nodes (aliases count
-    each time they are used, so an alias bomb is refused, not expanded).
-    """
-
-    def __init__(self, path: Path, marks: dict[tuple, int]) -> None:
-        self.path = path
-        self.marks = marks
-        self.nodes = 0
-
-    def fail(self, node: yaml.Node, keypath: tuple, expected: str, found: str) -> ConfigError:
-        return ConfigError(f"{self.path}:{node.start_mark.line + 1}: {_dotted(keypath) or 'top level'}: "
-                           f"expected {expected}, found {found}")
-
-    def build(self, node: yaml.Node, keypath: tuple, depth: int = 0) -> Any:
-        self.nodes += 1
-        if self.nodes > MAX_NODES:
-            raise self.fail(node, keypath, f"at most {MAX_NODES} YAML values", "more (aliases expanded)")
-        if depth > MAX_DEPTH:
-            raise self.fail(node, keypath, f"at most {MAX_DEPTH} levels of nesting", "deeper nesting")
-        self.marks.setdefault(keypath, node.start_mark.line + 1)
-        if isinstance(node, yaml.MappingNode):
-            if node.tag != _MAP_TAG:
-                raise self.fail(node, keypath, "a plain mapping", f"tag {node.tag!r}")
-            return self.mapping(node, keypath, depth)
-        if isinstance(node, yaml.SequenceNode):
-            if node.tag != _SEQ_TAG:
-                raise self.fail(node, keypath, "a plain list", f"tag {node.tag!r}")
-            return [self.build(v, keypath + (i,), depth + 1) for i, v in enumerate(node.value)]
-        if node.tag == _TIMESTAMP_TAG:
-            return node.value  # an unquoted date in a description: its text
-        if node.tag not in _SCALAR_TAGS:
-            raise self.fail(node, keypath, "a plain value (string, number, true/false, null)", f"tag {node.tag!r}")
-        try:
-            return _CONSTRUCTOR.construct_object(node)
-        except (yaml.YAMLError, ValueError, OverflowError) as exc:
-            raise self.fail(node, keypath, "a readable value", f"{node.value!r} ({exc})") from None
-
-    def mapping(self, node: yaml.MappingNode, keypath: tuple, depth: int) -> dict[str, Any]:
-        result: dict[str, Any] = {}
-        merges = []
-        for key_node, value_node in node.value:
-            if key_node.tag == _MERGE_TAG:
-                merges.extend(value_node.value if isinstance(value_node, yaml.SequenceNode) else [value_node])
-                continue
-            key = self.build(key_node, keypath, depth + 1) if isinstance(key_node, yaml.ScalarNode) else key_node
-            if not isinstance(key, str):
-                shown = repr(key) if isinstance(key, (int, float, bool)) or key is None else "a mapping or list"
-                raise self.fail(key_node, keypath, "keys that are strings", shown)
-            if key in result:
-                raise self.fail(key_node, keypath + (key,), "each key once", "a duplicate key")
-            self.marks.setdefault(keypath + (key,), key_node.start_mark.line + 1)
-            result[key] = self.build(value_node, keypath + (key,), depth + 1)
-        for source in merges:  # '<<: *anchor': the anchor's keys, where not given explicitly (first merge wins)
-            value = self.build(source, keypath, depth + 1)
-            if not isinstance(value, dict):
-                raise self.fail(source, keypath, "a mapping (or a list of mappings) after '<<'", type(value).__name__)
-            for key, item in value.items():
-                result.setdefault(key, item)
-        return result
+    return f"{where}: {dotted(keypath)}"
 
 
 def _merge(base: Any, override: Any) -> Any:
@@ -285,11 +162,6 @@ def _short_repr(value: Any, limit: int = 80) -> str:
     return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
-def _dotted(keypath: tuple) -> str:
-    text = ""
-    for part in keypath:
-        text += f"[{part}]" if isinstance(part, int) else (f".{part}" if text else str(part))
-    return text
 
 
 # -- conversion --------------------------------------------------------------------------
@@ -309,12 +181,12 @@ class _Converter:
                 break
         where = f"{self.filename}:{line}" if line else self.filename
         shown = found if isinstance(found, str) and found.startswith("<") else _short_repr(found)
-        return ConfigError(f"{where}: {_dotted(keypath) or 'top level'}: expected {expected}, found {shown}")
+        return ConfigError(f"{where}: {dotted(keypath) or 'top level'}: expected {expected}, found {shown}")
 
     def plugin_error(self, keypath: tuple, exc: ConfigError) -> ConfigError:
         """A plugin lookup's error, behind the profile line and key that named the reference."""
         line = self.error(keypath, "", "").args[0].split(": ", 1)[0]
-        return plugins.PluginError(f"{line}: {_dotted(keypath)}: {exc}")
+        return plugins.PluginError(f"{line}: {dotted(keypath)}: {exc}")
 
     def convert(self, value: Any, tp: Any, keypath: tuple, meta: dict | None = None,
                 unit: str | None = None) -> Any:

@@ -18,7 +18,7 @@ from rtctl import plugins
 from rtctl.campaign.execute import run_campaign
 from rtctl.campaign.spec import load_campaign
 from rtctl.campaign.trials import expand
-from rtctl.plugin_files import user_files
+from rtctl.plugins.files import user_files
 from tests.user_code.package import HERE, MODULES, write_folder
 
 TANK_CAMPAIGN = """\

@@ -43,20 +43,22 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import importlib
-import importlib.util
-import inspect
 import os
 import sys
-import traceback
 import typing
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from rtctl import entry_points
-from rtctl.plugin_params import params_problem
 from rtctl.errors import ConfigError, RtctlError
+from rtctl.plugins import entry_points
+from rtctl.plugins.errors import WORDS, PluginError, described, failure, is_rtctl_file, quoted, shown
+from rtctl.plugins.loading import BUILT_TYPES, add_import_root, add_shipped, contract, import_root, load
+from rtctl.plugins.params import params_problem
+
+__all__ = ["BUILT_IN", "GROUPS", "WORDS", "Plugin", "PluginError", "add_shipped", "available", "build", "claims",
+           "find", "import_root", "is_reference", "machine_of", "params_type", "require_machine", "resolve",
+           "user_code_error"]
 
 #: kind -> entry-point group
 GROUPS: dict[str, str] = {
@@ -65,18 +67,9 @@ GROUPS: dict[str, str] = {
     "transport": "rtctl.transports",
     "machine": "rtctl.machines",
 }
-#: kind -> what a profile calls it in messages
-WORDS: dict[str, str] = {"plant": "plant model", "program": "controller kind", "transport": "transport",
-                         "machine": "machine"}
 #: the distribution whose entry points are rtctl's built-ins
 BUILT_IN = "rtctl"
-_RTCTL_ROOT = str(Path(__file__).resolve().parent)
-#: the standard library's files (dataclasses' generated __init__, importlib): left out of a user's traceback
-_LIBRARY_FILES = (str(Path(dataclasses.__file__).parent) + os.sep,)
 
-
-class PluginError(ConfigError):
-    """A reference that cannot be resolved: unknown, missing, of the wrong type, or failing on import."""
 
 
 @dataclass(frozen=True)
@@ -102,7 +95,7 @@ class Plugin:
 
     def load(self) -> Any:
         """Import and return the target (checked for its kind)."""
-        return _load(self)
+        return load(self)
 
     def summary(self) -> str:
         """The target's one-line summary.
@@ -147,7 +140,7 @@ def _all_entry_points() -> dict[str, dict[str, tuple[Plugin, ...]]]:
     """The entry points of every kind, read in one pass over the installed distributions.
 
     One pass, not one per group (a run looks up a plant, a program and a
-    transport), kept on disk between runs by :mod:`rtctl.entry_points`.
+    transport), kept on disk between runs by :mod:`rtctl.plugins.entry_points`.
     """
     kinds = {group: kind for kind, group in GROUPS.items()}
     found: dict[str, dict[str, list[Plugin]]] = {kind: {} for kind in GROUPS}
@@ -188,31 +181,31 @@ def find(kind: str, reference: str, origin: str | os.PathLike | None = None) -> 
         raise KeyError(kind)
     word = WORDS[kind]
     if not isinstance(reference, str) or not reference.strip():
-        raise PluginError(f"expected the name of a {word} or a module:attribute reference, found {_quoted(reference)}")
+        raise PluginError(f"expected the name of a {word} or a module:attribute reference, found {quoted(reference)}")
     if not is_reference(reference):
         points = _entry_points(kind)
         if reference not in points:
             known = ", ".join(sorted(points)) or "none installed"
-            raise PluginError(f"unknown {word} {_quoted(reference)}; known: {known} "
+            raise PluginError(f"unknown {word} {quoted(reference)}; known: {known} "
                               f"(or a module:attribute or ./file.py:attribute reference)")
         claims = points[reference]
         if len(claims) > 1:
-            raise PluginError(f"{word} {_quoted(reference)} is claimed by more than one distribution "
+            raise PluginError(f"{word} {quoted(reference)} is claimed by more than one distribution "
                               f"({'; '.join(f'{p.origin}: {p.value}' for p in claims)}); uninstall one or "
                               f"name the target as module:attribute")
         return claims[0]
     where, _, attribute = reference.rpartition(":")
     if not where or not attribute or not all(part.isidentifier() for part in attribute.split(".")):
-        raise PluginError(f"{word} reference {_quoted(reference)}: expected module:attribute or ./file.py:attribute")
+        raise PluginError(f"{word} reference {quoted(reference)}: expected module:attribute or ./file.py:attribute")
     if where.endswith(".py") or "/" in where or os.sep in where:
         path = Path(where)
         if not path.is_absolute():
             path = import_root(origin) / path
-        return Plugin(kind, reference, f"{path}:{attribute}", f"file {_shown(path)}")
+        return Plugin(kind, reference, f"{path}:{attribute}", f"file {shown(path)}")
     if not all(part.isidentifier() for part in where.split(".")):
-        raise PluginError(f"{word} reference {_quoted(reference)}: {_quoted(where)} is not a module name "
+        raise PluginError(f"{word} reference {quoted(reference)}: {quoted(where)} is not a module name "
                           "(a file is written ./file.py:attribute)")
-    return Plugin(kind, reference, reference, f"module {_shown(where, 120)} (import root {import_root(origin)})")
+    return Plugin(kind, reference, reference, f"module {shown(where, 120)} (import root {import_root(origin)})")
 
 
 def resolve(kind: str, reference: str, origin: str | os.PathLike | None = None) -> Any:
@@ -223,7 +216,7 @@ def resolve(kind: str, reference: str, origin: str | os.PathLike | None = None) 
 def _resolved(kind: str, reference: str, origin: str | os.PathLike | None) -> tuple[Plugin, Any]:
     plugin = find(kind, reference, origin)
     if not plugin.origin.startswith("file "):
-        _add_import_root(import_root(origin))
+        add_import_root(import_root(origin))
     return plugin, plugin.load()
 
 
@@ -235,14 +228,14 @@ def params_type(kind: str, reference: str, origin: str | os.PathLike | None = No
         params = getattr(sys.modules.get(getattr(target, "__module__", ""), None), "Params", None)
     if params is None:
         if kind == "transport":
-            raise PluginError(f"transport {_quoted(reference)} takes no link settings (it defines no Params)")
-        raise PluginError(f"{WORDS[kind]} {_quoted(reference)}: {_described(target)} defines no Params dataclass")
+            raise PluginError(f"transport {quoted(reference)} takes no link settings (it defines no Params)")
+        raise PluginError(f"{WORDS[kind]} {quoted(reference)}: {described(target)} defines no Params dataclass")
     if not (isinstance(params, type) and dataclasses.is_dataclass(params)):
-        raise PluginError(f"{WORDS[kind]} {_quoted(reference)}: its Params is {_described(params)}, expected a dataclass "
+        raise PluginError(f"{WORDS[kind]} {quoted(reference)}: its Params is {described(params)}, expected a dataclass "
                           "(@dataclass(frozen=True, kw_only=True) with fields from rtctl.api)")
     problem = params_problem(params)
     if problem:
-        raise PluginError(f"{WORDS[kind]} {_quoted(reference)}: {params.__module__}.{params.__qualname__} {problem}")
+        raise PluginError(f"{WORDS[kind]} {quoted(reference)}: {params.__module__}.{params.__qualname__} {problem}")
     return params
 
 
@@ -269,12 +262,12 @@ def build(kind: str, reference: str, origin: str | os.PathLike | None, *args: An
         if plugin.is_built_in:
             raise
         what = "building it" if isinstance(target, type) else "in its factory"
-        raise _located(_failure(plugin, exc, what), origin, key) from None
-    if kind in _BUILT_TYPES:
-        expected = _contract(kind)
+        raise _located(failure(plugin, exc, what), origin, key) from None
+    if kind in BUILT_TYPES:
+        expected = contract(kind)
         if not isinstance(built, expected):
-            raise _located(PluginError(f"{WORDS[kind]} {_quoted(reference)}: {_described(target)} returned "
-                                       f"{_described(built)}, expected a {expected.__name__}"), origin, key)
+            raise _located(PluginError(f"{WORDS[kind]} {quoted(reference)}: {described(target)} returned "
+                                       f"{described(built)}, expected a {expected.__name__}"), origin, key)
     return built
 
 
@@ -294,205 +287,11 @@ def user_code_error(params: type, exc: BaseException, kind: str | None = None,
     ``kind`` and ``reference`` name the plugin whose Params it is, when known.
     """
     module = sys.modules.get(params.__module__)
-    if isinstance(exc, RtctlError) or _is_rtctl_file(getattr(module, "__file__", None) or ""):
+    if isinstance(exc, RtctlError) or is_rtctl_file(getattr(module, "__file__", None) or ""):
         return None
     name = f"{params.__module__}.{params.__qualname__}"
     plugin = Plugin(kind or "params", reference or name, name, f"module {params.__module__}")
-    return _failure(plugin, exc, f"in {params.__qualname__}.__post_init__" if reference else "checking its settings")
-
-
-# -- user modules shipped from another machine (a Dask worker's copies) ----------------------
-
-#: folder on the machine that shipped the files -> the folder holding their copies here (a Dask worker)
-_SHIPPED: dict[str, str] = {}
-
-
-def add_shipped(folder: str, copy: str) -> None:
-    """Files from ``folder`` (on the machine that shipped them) are at ``copy`` here; ``copy`` joins sys.path."""
-    _SHIPPED[folder] = copy
-    if copy not in sys.path:
-        sys.path.insert(0, copy)
-
-
-def _shipped_copy(path: Path) -> Path:
-    for folder, copy in _SHIPPED.items():
-        if path.is_relative_to(folder):
-            return Path(copy) / path.relative_to(folder)
-    return path
-
-
-# -- loading --------------------------------------------------------------------------------
-
-def import_root(origin: str | os.PathLike | None) -> Path:
-    """The folder references are relative to: the profile's (``origin`` its file), else the working directory."""
-    if origin is None or str(origin) == "":
-        return Path.cwd()
-    path = Path(origin)
-    return (path.parent if path.suffix in (".yaml", ".yml") or path.is_file() else path).resolve()
-
-
-def _add_import_root(base: Path) -> None:
-    text = str(base)
-    if text not in sys.path:
-        sys.path.append(text)
-
-
-def _load(plugin: Plugin) -> Any:
-    word = WORDS[plugin.kind]
-    where, _, attribute = plugin.value.rpartition(":")
-    if plugin.origin.startswith("file "):
-        module = _import_file(plugin, Path(where))
-    else:
-        try:
-            module = importlib.import_module(where)
-        except ModuleNotFoundError as exc:
-            if exc.name and (where == exc.name or where.startswith(exc.name + ".")):
-                raise PluginError(f"{word} {_quoted(plugin.name)}: no module named {_quoted(exc.name)} "
-                                  f"({plugin.origin})") from None
-            raise _failure(plugin, exc) from None
-        except Exception as exc:  # the user's module raised while importing: show its own traceback
-            raise _failure(plugin, exc) from None
-    target: Any = module
-    for part in attribute.split("."):
-        if not hasattr(target, part):
-            names = [n for n in dir(target) if not n.startswith("_")]
-            raise PluginError(f"{word} {_quoted(plugin.name)}: module {module.__name__!r} has no attribute {_quoted(part)}"
-                              + (f" (it has {', '.join(names[:12])})" if names else ""))
-        target = getattr(target, part)
-    _check_type(plugin, target)
-    return target
-
-
-def _is_file(path: Path) -> bool:
-    """``path.is_file()``, False for a path the system cannot even look up (too long, a NUL byte)."""
-    try:
-        return path.is_file()
-    except (OSError, ValueError):
-        return False
-
-
-def _import_file(plugin: Plugin, path: Path) -> Any:
-    word = WORDS[plugin.kind]
-    if not _is_file(path):
-        path = _shipped_copy(path)
-    if not _is_file(path):
-        raise PluginError(f"{word} {_quoted(plugin.name)}: no such file {_shown(path)}")
-    name = path.stem
-    if not name.isidentifier():
-        raise PluginError(f"{word} {_quoted(plugin.name)}: {path.name} cannot be imported (its stem {name!r} "
-                          "is not a Python identifier)")
-    loaded = sys.modules.get(name)
-    if loaded is not None:
-        known = getattr(loaded, "__file__", None)
-        if known and (_same_file(Path(known), path) or _same_bytes(Path(known), path)):
-            return loaded
-        raise PluginError(f"{word} {_quoted(plugin.name)}: a different module named {name!r} is already imported "
-                          f"(from {known or 'built in'}); rename {path.name}")
-    folder = str(path.parent.resolve())
-    if folder not in sys.path:
-        sys.path.insert(0, folder)
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    try:
-        spec.loader.exec_module(module)
-    except BaseException as exc:
-        del sys.modules[name]
-        if isinstance(exc, (KeyboardInterrupt, SystemExit)):
-            raise
-        raise _failure(plugin, exc) from None
-    return module
-
-
-def _same_file(a: Path, b: Path) -> bool:
-    try:
-        return a.resolve() == b.resolve() or os.path.samefile(a, b)
-    except OSError:
-        return False
-
-
-def _same_bytes(a: Path, b: Path) -> bool:
-    """A copy of the same file (a Dask worker's uploaded copy of a profile-relative module)."""
-    import hashlib
-
-    try:
-        return hashlib.sha256(a.read_bytes()).digest() == hashlib.sha256(b.read_bytes()).digest()
-    except OSError:
-        return False
-
-
-def _is_rtctl_file(filename: str) -> bool:
-    return filename.startswith(_RTCTL_ROOT + os.sep)
-
-
-def _failure(plugin: Plugin, exc: BaseException, what: str = "while importing") -> PluginError:
-    """One line naming the reference, then the user's own traceback (rtctl's, importlib's, Dask's frames left out)."""
-    frames = [f for f in traceback.extract_tb(exc.__traceback__)
-              if not _is_rtctl_file(f.filename) and not f.filename.startswith(_LIBRARY_FILES)
-              and not f.filename.startswith("<") and "/importlib/" not in f.filename]
-    lines = traceback.format_list(frames) + traceback.format_exception_only(type(exc), exc)
-    text = "".join(lines).rstrip()
-    first = "".join(traceback.format_exception_only(type(exc), exc)).strip().splitlines()[-1]
-    word = WORDS.get(plugin.kind, "Params")
-    return PluginError(f"{word} {_quoted(plugin.name)} raised {type(exc).__name__} {what} ({plugin.origin}): "
-                       f"{first.partition(': ')[2] or first}\nTraceback (most recent call last):\n{text}")
-
-
-#: the kinds whose target builds an object, and the contract that object fulfils
-_BUILT_TYPES = {"plant": ("rtctl.plant.model", "PlantModel"), "program": ("rtctl.control.program", "Program"),
-                "transport": ("rtctl.transports.base", "Transport")}
-
-
-def _contract(kind: str) -> type:
-    module, name = _BUILT_TYPES[kind]
-    return getattr(importlib.import_module(module), name)
-
-
-def _check_type(plugin: Plugin, target: Any) -> None:
-    kind, word = plugin.kind, WORDS[plugin.kind]
-    if kind == "machine":
-        from rtctl.machine import Machine
-
-        if not (isinstance(target, Machine) or (isinstance(target, type) and issubclass(target, Machine))):
-            raise PluginError(f"{word} {plugin.name!r}: expected a Machine (rtctl.api.Machine) instance or "
-                              f"subclass, found {_described(target)}")
-        return
-    base = _contract(kind)
-    if kind == "plant":
-        if not (isinstance(target, type) and issubclass(target, base)):
-            raise PluginError(f"{word} {_quoted(plugin.name)}: expected a PlantModel subclass, found {_described(target)}")
-        if inspect.isabstract(target):
-            missing = ", ".join(sorted(target.__abstractmethods__))
-            raise PluginError(f"{word} {_quoted(plugin.name)}: {_described(target)} does not define {missing}")
-        return
-    if isinstance(target, type):
-        if not issubclass(target, base):
-            raise PluginError(f"{word} {_quoted(plugin.name)}: expected a {base.__name__} subclass or a factory "
-                              f"function, found {_described(target)}")
-    elif not callable(target):
-        raise PluginError(f"{word} {_quoted(plugin.name)}: expected a {base.__name__} subclass or a factory function, "
-                          f"found {_described(target)}")
-
-
-def _quoted(text: Any, limit: int = 120) -> str:
-    """``repr(text)`` cut to ``limit`` characters: a reference in a message stays one short line."""
-    shown = repr(text)
-    return shown if len(shown) <= limit else shown[:limit - 4] + "...'"
-
-
-def _shown(path: Any, limit: int = 240) -> str:
-    """A path for a message: as it is when printable, else its repr; cut to ``limit`` characters."""
-    text = str(path)
-    text = text if text.isprintable() else repr(text)
-    return text if len(text) <= limit else text[:limit - 3] + "..."
-
-
-def _described(value: Any) -> str:
-    if isinstance(value, type):
-        return f"class {value.__module__}.{value.__qualname__}"
-    if callable(value):
-        return f"function {getattr(value, '__module__', '?')}.{getattr(value, '__qualname__', '?')}"
-    return f"a {type(value).__name__}"
+    return failure(plugin, exc, f"in {params.__qualname__}.__post_init__" if reference else "checking its settings")
 
 
 # -- a profile's machine ---------------------------------------------------------------------
