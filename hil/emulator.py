@@ -180,6 +180,8 @@ class PlantEmulator:
             self.u = list(self._pending) if enabled else [0.0] * len(self.u)
             if enabled and self.watchdog.trips:
                 self.enables_after_trip += 1
+            if not enabled and self.released and self.faults.plan.silent_at_disable:
+                self.faults.silent = True  # this command's reply is the first one not sent
 
     def _fault_reaction(self) -> None:
         """The watchdog lapsed: outputs to zero, the drive disabled (the held command is dropped too)."""

@@ -18,6 +18,10 @@ and counts what it did.  The faults, as a drive or encoder board shows them:
                    ``disconnect_for`` s (``inf``: for good)
 ``silent_at``      the slave stops answering but the link stays up, for
                    ``silent_for`` s (``inf``: for good)
+``silent_at_disable`` the slave stops answering, for good, from the command
+                   that disables the drive (its reply is the first one lost):
+                   the runtime's disable at its stop goes unanswered,
+                   whenever the stop comes
 """
 
 from __future__ import annotations
@@ -43,6 +47,7 @@ class FaultPlan:
     disconnect_for: float = 1.0
     silent_at: float | None = None
     silent_for: float = math.inf
+    silent_at_disable: bool = False
     seed: int = 0
 
     @staticmethod
@@ -58,6 +63,8 @@ class FaultPlan:
         group.add_argument("--disconnect-for", type=float, default=1.0, metavar="S", help="...for S seconds (inf = for good)")
         group.add_argument("--silent-at", type=float, default=None, metavar="T", help="stop answering at T, link up")
         group.add_argument("--silent-for", type=float, default=math.inf, metavar="S", help="...for S seconds (inf = for good)")
+        group.add_argument("--silent-at-disable", action="store_true",
+                           help="stop answering, for good, from the command that disables the drive")
         group.add_argument("--fault-seed", type=int, default=0, help="seed of the drop/corrupt draws")
 
     @classmethod
@@ -72,7 +79,7 @@ class FaultPlan:
             value = getattr(self, f.name)
             if value != f.default:
                 flag = "--fault-seed" if f.name == "seed" else "--" + f.name.replace("_", "-")
-                argv += [flag, str(value)]
+                argv += [flag] if isinstance(value, bool) else [flag, str(value)]
         return argv
 
 

@@ -263,3 +263,46 @@ def test_plugins_lists_a_profiles_references_and_says_which_do_not_resolve(tank_
     assert referenced[3].split()[:2] == ["io.links../line_link.py:make:", "./line_link.py:make"]
     assert referenced[3].endswith("Line-protocol link to a tank's level transmitter and pump drive "
                                   "(tank-line://HOST:PORT).")
+
+
+def test_two_profiles_files_of_one_stem_each_load_their_own_in_one_process(tmp_path, monkeypatch):
+    """A test session with two machines, each with its own ``plant.py``: each profile gets its own file."""
+    from rtctl import plugins
+
+    monkeypatch.setattr(sys, "path", list(sys.path))  # the folders put first stay out of later tests' children
+    monkeypatch.delitem(sys.modules, "tank_twin", raising=False)
+
+    plant = textwrap.dedent("""\
+        from dataclasses import dataclass
+
+        from rtctl.api import PlantModel, quantity
+
+
+        @dataclass(frozen=True)
+        class Params:
+            area: float = quantity("m^2", {area})
+
+
+        class Tank(PlantModel):
+            Params = Params
+            state_names = ("level",)
+            input_names = ("inflow",)
+            output_names = ("level",)
+
+            def derivatives(self, t, x, u):
+                return [u[0] / self.params.area]
+
+            def measure(self, x):
+                return [x[0]]
+        """)
+    for folder, area in (("a", 1.5), ("b", 2.5)):
+        (tmp_path / folder).mkdir()
+        (tmp_path / folder / "tank_twin.py").write_text(plant.format(area=area))
+        (tmp_path / folder / "p.yaml").write_text("{}\n")
+    first = plugins.resolve("plant", "./tank_twin.py:Tank", tmp_path / "a" / "p.yaml")
+    second = plugins.resolve("plant", "./tank_twin.py:Tank", tmp_path / "b" / "p.yaml")
+    assert (first.Params().area, second.Params().area) == (1.5, 2.5)
+    assert plugins.resolve("plant", "./tank_twin.py:Tank", tmp_path / "b" / "p.yaml") is second
+    (tmp_path / "a" / "random.py").write_text("X = 1\n")
+    with pytest.raises(plugins.PluginError, match="a different module named 'random' is already imported"):
+        plugins.resolve("plant", "./random.py:X", tmp_path / "a" / "p.yaml")

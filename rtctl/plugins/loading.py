@@ -3,7 +3,9 @@
 A ``./file.py`` reference is imported as the top-level module named by its
 stem, its folder put first on ``sys.path``; the same file imported twice is one
 module, and a Dask worker's shipped copy of it (identical bytes) counts as the
-same file.  A ``module:attr`` reference is imported with the profile's folder
+same file.  Another profile's file of the same stem (two machines' ``plant.py``
+in one test session) replaces the module this lookup imported before; a stem
+that names a module imported otherwise (``random.py``) is refused.  A ``module:attr`` reference is imported with the profile's folder
 appended to ``sys.path`` (the import root).  The target then has to be what its
 kind needs (:data:`BUILT_TYPES`).
 """
@@ -20,6 +22,9 @@ from typing import Any
 
 from rtctl.plugins.errors import WORDS, PluginError, described, failure, quoted, shown
 
+
+#: module name -> the module this lookup imported from a file (another file of that stem may replace it)
+_FROM_FILE: dict[str, Any] = {}
 
 #: folder on the machine that shipped the files -> the folder holding their copies here (a Dask worker)
 _SHIPPED: dict[str, str] = {}
@@ -102,21 +107,28 @@ def _import_file(plugin: Any, path: Path) -> Any:
         known = getattr(loaded, "__file__", None)
         if known and (_same_file(Path(known), path) or _same_bytes(Path(known), path)):
             return loaded
-        raise PluginError(f"{word} {quoted(plugin.name)}: a different module named {name!r} is already imported "
-                          f"(from {known or 'built in'}); rename {path.name}")
+        if _FROM_FILE.get(name) is not loaded:
+            raise PluginError(f"{word} {quoted(plugin.name)}: a different module named {name!r} is already imported "
+                              f"(from {known or 'built in'}); rename {path.name}")
     folder = str(path.parent.resolve())
-    if folder not in sys.path:
-        sys.path.insert(0, folder)
+    if folder in sys.path:  # first, so that its own sibling modules win over another profile's
+        sys.path.remove(folder)
+    sys.path.insert(0, folder)
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
+    before = sys.modules.get(name)
     sys.modules[name] = module
     try:
         spec.loader.exec_module(module)
     except BaseException as exc:
-        del sys.modules[name]
+        if before is None:
+            del sys.modules[name]
+        else:
+            sys.modules[name] = before
         if isinstance(exc, (KeyboardInterrupt, SystemExit)):
             raise
         raise failure(plugin, exc) from None
+    _FROM_FILE[name] = module
     return module
 
 

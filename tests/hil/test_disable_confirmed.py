@@ -33,8 +33,9 @@ def test_the_drive_confirms_the_disable_and_is_left_disabled(name, link, tmp_pat
 
 @pytest.mark.parametrize("name, link", LINKS, ids=IDS)
 def test_a_drive_silent_at_the_stop_is_the_warning_disable_not_confirmed_and_exit_4(name, link, tmp_path):
-    # silent for the last 30 ms of the run: the disable at close gets no answer
-    loop = run_closed_loop(tolerant_copy(name, tmp_path), link, 1.0, FaultPlan(silent_at=0.97))
+    # silent from the disable command on: the disable at close gets no answer (a fixed time before the
+    # stop, on the emulator's clock, came after the stop in a loaded run: the runtime's clock starts earlier)
+    loop = run_closed_loop(tolerant_copy(name, tmp_path), link, 1.0, FaultPlan(silent_at_disable=True))
     assert loop.returncode == 4, loop.run_stdout[-1500:] + loop.run_stderr[-1500:]
     assert loop.stats["disable"]["confirmed"] is False, loop.stats["disable"]
     warnings = [w for w in loop.stats["warnings"] if w.startswith("disable not confirmed: ")]

@@ -183,5 +183,5 @@ def test_the_command_prints_the_schema_and_names_a_broken_reference(tmp_path, mi
     done = subprocess.run([sys.executable, "-m", "rtctl", "schema", "--profile", str(path), "-o", str(out)],
                           capture_output=True, text=True, check=True)
     assert done.stderr.startswith("rtctl schema: warning: plant model './broken.py:Tank' left out: ")
-    assert "raised while importing" in done.stderr
+    assert "raised RuntimeError while importing" in done.stderr
     assert json.loads(out.read_text())["title"] == "rtctl machine profile"
