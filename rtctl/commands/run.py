@@ -139,6 +139,8 @@ def main(args: argparse.Namespace) -> int:
             codes = ", ".join(f"exception {code}: {n}" for code, n in hmi["refused_by_code"].items())
             print(f"hmi: {hmi['changes']} changes applied, {hmi['refused']} requests refused"
                   f"{f' ({codes})' if codes else ''}, {hmi['connections_refused']} connections refused")
+        if hasattr(keeper, "answers"):
+            print(_web_line(keeper.answers()))
     io_status = _io_status(transport)
     print("I/O: " + "  ".join(f"{name}={count}" for name, count in io_status.items()))
     if verdict is not None:
@@ -154,6 +156,7 @@ def main(args: argparse.Namespace) -> int:
             "realtime": executor.realtime_applied, "budget": budget, "io_status": io_status,
             "verdict": verdict.result() if verdict is not None else None,
             "hmi": next((k.figures() for k in housekeepers if hasattr(k, "figures")), None),
+            "web": next((k.answers() for k in housekeepers if hasattr(k, "answers")), None),
             "retain": retain.figures() if retain is not None else None,
             "disable": None if shutdown is None else {"confirmed": shutdown.confirmed, "enabled": shutdown.enabled,
                                                       "text": shutdown.text}})
@@ -164,6 +167,16 @@ def main(args: argparse.Namespace) -> int:
     if shutdown is not None and shutdown.enabled:
         raise RuntimeFault(f"the drive is still enabled after the run: {shutdown.text}")
     return 0
+
+
+def _web_line(web: dict) -> str:
+    """The dashboard's totals at the end of the run: changes, and refusals, busy answers, errors apart."""
+    parts = ["HTTP " + ", ".join(f"{status}: {n}" for status, n in web["by_status"].items())] if web["by_status"] else []
+    if web["streams_refused"]:
+        parts.append(f"event streams refused a live slot: {web['streams_refused']}")
+    detail = f" ({'; '.join(parts)})" if parts else ""
+    return (f"web: {web['changes']} changes applied, {web['refused']} requests refused, {web['busy']} busy answers, "
+            f"{web['errors']} errors{detail}")
 
 
 def _say(line: str) -> None:

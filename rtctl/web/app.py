@@ -6,7 +6,7 @@
                             (429 when one address asks too fast)
 ``GET /api/history``        the trend history so far, the status, the latency figures
 ``GET /api/trend.csv``      the trend history as CSV (units in the header, the run id);
-                            ``?from=T0&to=T1`` a window of scan time, s
+                            ``?from=T0&to=T1`` a window of scan time, s (finite, T0 <= T1)
 ``GET /api/events?session`` server-sent events: one update per ``web.refresh`` (samples
                             since the last, status, latency, audit), ``end`` at the stop;
                             a page refused a live slot gets one ``refused`` event saying why
@@ -17,14 +17,17 @@
 ==========================  ==========================================================
 
 Every request passes :class:`~rtctl.web.security.AccessPolicy`'s ``Host``
-check, every ``/api`` request its ``Origin`` check, every write all of its
-write rules.  Responses carry a content security policy that allows only this
+check, every ``/api`` request its ``Origin`` check and the check of its URL
+query, every write all of its write rules and the check of its body
+(:mod:`rtctl.web.inputs`: a malformed one is 400, 413 when too large, never
+500).  Every answer is counted (:mod:`rtctl.web.answers`).  Responses carry a content security policy that allows only this
 origin's scripts and no framing (no stop button inside someone else's page).
 """
 
 from __future__ import annotations
 
 import json
+import math
 import re
 from importlib.resources import files
 
@@ -36,12 +39,11 @@ from starlette.staticfiles import StaticFiles
 
 from rtctl.web.export import trend_csv
 from rtctl.web.hub import Hub
+from rtctl.web.inputs import BadRequest, kind, parse_object, query, quoted, read_body
 from rtctl.web.security import AccessPolicy
 from rtctl.web.sessions import SessionRefused
 
 STATIC = files("rtctl.web") / "static"
-#: longest request body accepted for a write, bytes
-MAX_BODY = 4096
 _HEADERS = [
     (b"content-security-policy", b"default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline'; "
                                  b"img-src 'self' data:; connect-src 'self'; frame-ancestors 'none'; "
@@ -75,10 +77,10 @@ class _Guard:
             return await response(scope, receive, self._secured(send))
         await self.app(scope, receive, self._secured(send))
 
-    @staticmethod
-    def _secured(send):
+    def _secured(self, send):
         async def secured(message) -> None:
             if message["type"] == "http.response.start":
+                self.hub.answers.answered(message["status"])
                 message = dict(message, headers=list(message.get("headers", [])) + _HEADERS)
             await send(message)
         return secured
@@ -107,7 +109,9 @@ def build_app(hub: Hub, policy: AccessPolicy) -> Starlette:
     async def index(request: Request) -> Response:
         return FileResponse(str(STATIC / "index.html"), headers={"cache-control": "no-store"})
 
+    @_refusing
     async def session(request: Request) -> Response:
+        query(request, ())
         try:
             token = policy.new_session(_address(request.scope))
         except SessionRefused as refused:
@@ -121,25 +125,29 @@ def build_app(hub: Hub, policy: AccessPolicy) -> Starlette:
             "outputs": setup["outputs"], "refresh": config.refresh, "history": config.history,
         }, headers={"cache-control": "no-store"})
 
+    @_refusing
     async def history(request: Request) -> Response:
+        query(request, ())
         return JSONResponse(hub.snapshot(), headers={"cache-control": "no-store"})
 
+    @_refusing
     async def trend(request: Request) -> Response:
+        given = query(request, ("from", "to"))
         window = None
-        if "from" in request.query_params or "to" in request.query_params:
-            try:
-                window = (float(request.query_params.get("from", "-inf")),
-                          float(request.query_params.get("to", "inf")))
-            except ValueError:
-                return PlainTextResponse("expected ?from=T0&to=T1 in seconds of scan time\n", status_code=400)
+        if given:
+            window = (_seconds(given, "from", -math.inf), _seconds(given, "to", math.inf))
+            if window[0] > window[1]:
+                raise BadRequest(400, f"?from={window[0]:g} is after ?to={window[1]:g}: expected T0 <= T1, "
+                                      "s of scan time")
         text = trend_csv(list(hub.history), hub.signals, hub.run, setup, window, 1.0 / (setup["period"] * hub.stride))
         stem = re.sub(r"[^A-Za-z0-9._-]", "_", f"rtctl-{setup['profile']}-{hub.run}")
         name = f"{stem}{'' if window is None else '-window'}.csv"
         return Response(text, media_type="text/csv; charset=utf-8",
                         headers={"cache-control": "no-store", "content-disposition": f'attachment; filename="{name}"'})
 
+    @_refusing
     async def events(request: Request) -> Response:
-        session, address = request.query_params.get("session", ""), _address(request.scope)
+        session, address = query(request, ("session",)).get("session", ""), _address(request.scope)
         if not policy.sessions.valid(session, address):
             reason = "no valid session (?session=): reload the page"
         else:
@@ -147,6 +155,7 @@ def build_app(hub: Hub, policy: AccessPolicy) -> Starlette:
         if reason is not None:
             # a browser's EventSource cannot read the body of an error status: say it as an event, and
             # ask it not to come back for a minute (the page closes the stream on reading it)
+            hub.answers.stream_refused()
             refusal = json.dumps({"type": "refused", "run": hub.run, "reason": reason})
             return _event_stream(iter([f"retry: 60000\ndata: {refusal}\n\n"]))
         subscriber = hub.subscribe(session, address)
@@ -168,49 +177,49 @@ def build_app(hub: Hub, policy: AccessPolicy) -> Starlette:
 
         return _event_stream(stream())
 
-    async def params(request: Request) -> Response:
-        refused, body = await _write_body(request)
-        if refused is not None:
-            return refused
-        values = body.get("values") if isinstance(body, dict) else None
-        if not isinstance(values, dict) or not values or not all(
-                isinstance(k, str) and isinstance(v, (int, float)) and not isinstance(v, bool)
-                for k, v in values.items()):
-            status, result = hub.refuse(_client(request.scope), 400,
-                                        'expected {"values": {"NAME": number, ...}}')
-            return JSONResponse(result, status_code=status)
-        status, result = await hub.change(values, _client(request.scope))
-        return JSONResponse(result, status_code=status)
+    def write(what: str, keys: tuple[str, ...], empty_ok: bool = False):
+        """A write endpoint: the write rules, no query, a body of ``keys``; every refusal audited as ``what``.
 
-    async def stop(request: Request) -> Response:
-        refused = await _write_refused(request)
-        if refused is not None:
-            return refused
-        status, result = await hub.stop(_client(request.scope))
-        return JSONResponse(result, status_code=status)
+        The handler takes the body and the client and answers (HTTP status, JSON body), or raises BadRequest.
+        """
+        def endpoint(handler):
+            async def answer(request: Request) -> Response:
+                client = _client(request.scope)
+                verdict = policy.write_check({k.lower(): v for k, v in request.headers.items()},
+                                             _address(request.scope))
+                if verdict is not None:
+                    status, result = hub.refuse(client, *verdict)
+                    return JSONResponse(result, status_code=status)
+                try:
+                    query(request, ())
+                    status, result = await handler(parse_object(await read_body(request), keys, empty_ok), client)
+                except BadRequest as bad:
+                    status, result = hub.refuse(client, bad.status, bad.reason, what)
+                return JSONResponse(result, status_code=status)
+            return answer
+        return endpoint
 
-    async def ack(request: Request) -> Response:
-        refused, body = await _write_body(request)
-        if refused is not None:
-            return refused
-        event_id = body.get("id") if isinstance(body, dict) else None
+    @write("write", ("values",))
+    async def params(body: dict, client: str) -> tuple[int, dict]:
+        values = body.get("values")
+        if not isinstance(values, dict) or not values:
+            found = kind(values) if "values" in body else 'no "values"'
+            raise BadRequest(400, f'expected {{"values": {{"NAME": number, ...}}}}, found {found}')
+        for name, value in values.items():
+            if not isinstance(value, (int, float)) or isinstance(value, bool):
+                raise BadRequest(400, f"values: {quoted(name)}: expected a number, found {kind(value)}")
+        return await hub.change(values, client)
+
+    @write("write", (), empty_ok=True)
+    async def stop(body: dict, client: str) -> tuple[int, dict]:
+        return await hub.stop(client)
+
+    @write("acknowledge", ("id",))
+    async def ack(body: dict, client: str) -> tuple[int, dict]:
+        event_id = body.get("id")
         if not isinstance(event_id, int) or isinstance(event_id, bool):
-            status, result = hub.refuse(_client(request.scope), 400, 'expected {"id": ALARM}', "acknowledge")
-            return JSONResponse(result, status_code=status)
-        status, result = hub.acknowledge(event_id, _client(request.scope))
-        return JSONResponse(result, status_code=status)
-
-    async def _write_body(request: Request) -> tuple[Response | None, object]:
-        """(the refusal, None) when the write rules refuse it, else (None, its JSON body or None)."""
-        refused = await _write_refused(request)
-        return (refused, None) if refused is not None else (None, await _json_body(request))
-
-    async def _write_refused(request: Request) -> Response | None:
-        verdict = policy.write_check({k.lower(): v for k, v in request.headers.items()}, _address(request.scope))
-        if verdict is None:
-            return None
-        status, result = hub.refuse(_client(request.scope), *verdict)
-        return JSONResponse(result, status_code=status)
+            raise BadRequest(400, f'expected {{"id": ALARM}} (an integer), found {kind(event_id) if "id" in body else "no id"}')
+        return hub.acknowledge(event_id, client)
 
     app = Starlette(routes=[
         Route("/", index),
@@ -226,13 +235,25 @@ def build_app(hub: Hub, policy: AccessPolicy) -> Starlette:
     return _Guard(app, policy, hub)
 
 
-async def _json_body(request: Request):
-    body = b""
-    async for chunk in request.stream():
-        body += chunk
-        if len(body) > MAX_BODY:
-            return None
+def _refusing(handler):
+    """A read endpoint that answers a BadRequest it raises as the refusal ``{"refused", "status"}``."""
+    async def answer(request: Request) -> Response:
+        try:
+            return await handler(request)
+        except BadRequest as bad:
+            return JSONResponse({"refused": bad.reason, "status": bad.status}, status_code=bad.status)
+    return answer
+
+
+def _seconds(given: dict[str, str], key: str, default: float) -> float:
+    """``?KEY=`` of a query as a finite number of seconds, or ``default`` when not given."""
+    text = given.get(key)
+    if text is None:
+        return default
     try:
-        return json.loads(body)
+        value = float(text)
     except ValueError:
-        return None
+        value = math.nan
+    if not math.isfinite(value):
+        raise BadRequest(400, f"?{key}={quoted(text)}: expected seconds of scan time, a finite number")
+    return value

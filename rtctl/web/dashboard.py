@@ -26,7 +26,10 @@ The editable parameters are the writable ``param:`` entries of the profile's
 (allow-list, ranges, PID(190) words, whole groups).  Every applied change and
 every refusal goes to the ``rtctl.web`` logger and the ``audit`` stream with
 the client's address, and is kept in :attr:`WebDashboard.applied` /
-:attr:`WebDashboard.refused`; the totals are said at the end of the run.
+:attr:`WebDashboard.refused`.  The totals -- changes applied, and every
+refusal, busy answer and error the web process counted
+(:mod:`rtctl.web.answers`) -- are :meth:`WebDashboard.answers`, which
+``rtctl run`` prints at the end of the run and writes to ``--stats-json``.
 """
 
 from __future__ import annotations
@@ -46,6 +49,7 @@ from rtctl.profile.schema import Profile, WebConfig
 from rtctl.scan.child_process import ChildProcess
 from rtctl.scan.lifecycle import State
 from rtctl.web.address import url_host
+from rtctl.web.answers import AnswerTally
 from rtctl.web.display import display_of
 from rtctl.web.feed import ROW_HEAD, FeedRing
 from rtctl.web.logsafe import printable
@@ -112,6 +116,8 @@ class WebDashboard:
         self.url: str | None = None
         self.applied: deque[Change] = deque(maxlen=10_000)
         self.refused: deque[Refusal] = deque(maxlen=10_000)
+        self.changes_applied = 0
+        self._answers = AnswerTally().figures()
         self.ring: FeedRing | None = None
         self._slots: tuple = ()
         self._executor = None
@@ -154,8 +160,7 @@ class WebDashboard:
         ring.written += 1
 
     def stop(self) -> None:
-        """Send the final status, stop the bridge and the web process, say the totals (idempotent)."""
-        started = self._bridge is not None
+        """Send the final status, stop the bridge and the web process (idempotent)."""
         if self._bridge is not None:
             self._stopping.set()
             self._bridge.join()
@@ -175,19 +180,30 @@ class WebDashboard:
             except KeyboardInterrupt:
                 self._child.kill()
                 raise
-        if started:
-            self._note(f"{len(self.applied)} changes applied, {len(self.refused)} writes refused")
+
+    def answers(self) -> dict:
+        """The audit totals: changes applied, and the web process's refusals, busy answers and errors.
+
+        ``{"changes", "refused", "busy", "errors": counts, "by_status": {"400": n ...}, "streams_refused": n}``
+        (:mod:`rtctl.web.answers`); complete after :meth:`stop`.
+        """
+        return {"changes": self.changes_applied, **self._answers}
 
     def _after_the_end(self, longest: float) -> None:
-        """Until the web process ends (its linger), write the events it still says (the fault, acknowledges)."""
+        """Until the web process ends (its linger), write the events it still says (the fault, acknowledges).
+
+        Read up to its end of the pipe: its last message, the final count of its answers, comes as it exits.
+        """
         deadline = time.monotonic() + longest
         conn, process = self._child.conn, self._child.process
         try:
-            while process.poll() is None and time.monotonic() < deadline:
+            while time.monotonic() < deadline:
                 if conn.poll(0.1):
                     message = conn.recv()
-                    if message[0] in ("event", "refused"):
+                    if message[0] in ("event", "refused", "answers"):
                         self._handle(message)
+                elif process.poll() is not None:
+                    return
         except (EOFError, OSError):
             pass
 
@@ -319,6 +335,8 @@ class WebDashboard:
         elif kind == "refused":
             _, client, code, reason = message
             self._refused(client, code, reason)
+        elif kind == "answers":
+            self._answers = message[1]
         elif kind == "event":
             _, cycle, t, severity, event_kind, text = message
             where = f"cycle {cycle} (t={t:.6f} s)" if cycle is not None else "before the first status"
@@ -346,6 +364,7 @@ class WebDashboard:
                 else:
                     change = Change(time.time(), executor.t, request.cycle, client, changes, before)
                     self.applied.append(change)
+                    self.changes_applied += 1
                     self._note(f"change from {client} applied at cycle {request.cycle} (t={executor.t:.6f} s): "
                                + ", ".join(f"{name} {old:g} -> {new:g}" for (name, new), old in zip(changes, before)))
                     executor.mailbox.report(request)  # the retain file is written before the answer

@@ -7,7 +7,8 @@ listening socket itself (port 0 picks a free one), answers ``("ready", port)``
 or ``("error", reason)``, and serves until the runtime sends ``("stop",)`` or
 the pipe closes.  After the run's end it keeps serving the final state and
 the whole history, read-only, for ``web.linger`` seconds (at least
-:data:`END_GRACE`), so a page reloaded then shows how the run ended; a pipe
+:data:`END_GRACE`), so a page reloaded then shows how the run ended, and
+sends the final count of its answers as it ends; a pipe
 that closes without ``stop`` (the runtime killed) is said to every page as
 "runtime gone".  Ctrl-C on the terminal is the runtime's: this process
 ignores SIGINT and ends when the runtime ends.
@@ -85,6 +86,7 @@ async def _serve(setup: dict, conn: Connection, sock: socket.socket) -> None:
     loop.add_reader(conn.fileno(), on_readable)
     conn.send(("ready", port))
     await server.serve(sockets=[sock])
+    hub.send_answers()          # the last count, the linger's answers included
 
 
 def main(argv: list[str]) -> int:

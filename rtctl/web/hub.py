@@ -11,6 +11,10 @@ Fed by the runtime's bridge over one pipe (see :mod:`rtctl.web.endpoint`):
 ``("stop",)``
     the run ended: the last status has been sent.
 
+To the runtime it sends, beside writes, stops, refusals and events,
+``("answers", figures)``: the counts of its refusals, busy answers and errors
+(:mod:`rtctl.web.answers`), after each status update that finds them changed.
+
 Every message to a page carries the run's id (``run``): a page opened on
 another run (a new ``rtctl run`` on the same port) reloads instead of mixing
 two runs' data.  When the runtime's pipe closes without ``stop`` the run is
@@ -32,6 +36,7 @@ from collections import deque
 import numpy as np
 
 from rtctl.hmi.register_map import ILLEGAL_VALUE, RegisterMap, WriteRefused
+from rtctl.web.answers import AnswerTally
 from rtctl.web.display import shown
 from rtctl.web.events import EventList
 from rtctl.web.latency import LatencyDistribution
@@ -111,6 +116,8 @@ class Hub:
         self.latency = LatencyDistribution()
         self.status: dict | None = None
         self.audit: deque[dict] = deque(maxlen=AUDIT_LENGTH)
+        self.answers = AnswerTally()
+        self._answers_sent = 0
         self.subscribers: set[Subscriber] = set()
         self.events = EventList()
         self._events_sent = 0
@@ -139,12 +146,19 @@ class Hub:
             for event in self.events.observe(self.status):
                 self._said(event)
             self._broadcast()
+            if self.answers.version != self._answers_sent:
+                self.send_answers()
         elif kind == "done":
             future = self._pending.pop(message[1], None)
             if future is not None and not future.done():
                 future.set_result(message[2])
         elif kind == "stop":
             self.end()
+
+    def send_answers(self) -> None:
+        """Send the runtime the counts of refusals, busy answers and errors so far."""
+        self._answers_sent = self.answers.version
+        self._send(("answers", self.answers.figures()))
 
     def end(self, gone: str | None = None) -> None:
         """The run is over (``gone``: why it ended without its final status): tell every page."""
