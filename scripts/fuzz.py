@@ -5,10 +5,13 @@ profiles, then ``rtctl run --fast`` for the ones that validate, checking every
 value written stays inside its channel's limits; ``rtctl run`` with bad flags;
 ``rtctl report`` for damaged logs).  Prints, per kind: tried, rejected cleanly
 (one line, exit 2), accepted, and tracebacks (must be 0), and the first few
-crashes in full.  The property-based tests in ``tests/test_fuzz_inputs.py``
+crashes in full.  ``--web N`` also sends N write bodies and N URL queries
+to a live dashboard on loopback (the test profile's): "rejected cleanly" is
+a refusal with its JSON reason, a traceback is a 500 or one on the web
+process's stderr.  The property-based tests in ``tests/test_fuzz_inputs.py``
 run the same mutators, briefly, in the suite.
 
-    .venv/bin/python scripts/fuzz.py [--profiles 1000] [--args 300] [--logs 500] [--seed 1]
+    .venv/bin/python scripts/fuzz.py [--profiles 1000] [--args 300] [--logs 500] [--web 0] [--seed 1]
 """
 
 from __future__ import annotations
@@ -97,11 +100,55 @@ def fuzz_logs(rng: random.Random, count: int, tmp: Path) -> Tally:
     return tally
 
 
+def fuzz_web(rng: random.Random, count: int, tmp: Path) -> list[Tally]:
+    from urllib.parse import quote
+
+    from tests.web import live
+
+    bodies, queries = Tally("web body"), Tally("web query")
+    with live.serving(tmp / "web.err") as (run, dashboard, page):
+        for _ in range(count):
+            body, path = fuzzing.web_body(rng), rng.choice(["/api/params", "/api/ack"])
+            _web_answer(bodies, page.http.post(path, content=body, headers=page.headers), f"POST {path} {body[:200]!r}")
+            query, path = fuzzing.web_query(rng), rng.choice(fuzzing.WEB_PATHS)
+            url = f"{path}?{quote(query, safe='=&;%')}"
+            sent = (page.http.post(url, json={"id": 1}, headers=page.headers) if path in ("/api/params", "/api/ack")
+                    else page.http.get(url, timeout=5))
+            _web_answer(queries, sent, f"{path} ?{query!r}")
+        stderr = live.tracebacks(tmp / "web.err")
+    if stderr:
+        bodies.crashes += 1
+        bodies.examples.append(f"the web process's stderr:\n{stderr[:3000]}")
+    return [bodies, queries]
+
+
+def _web_answer(tally: Tally, response, what: str) -> None:
+    """A refusal with its JSON reason is clean, a 500 or a refusal without one is counted as a traceback."""
+    tally.tried += 1
+    status = response.status_code
+    if status >= 400 and (status < 500 or status == 503) and _reason(response):
+        tally.rejected += 1
+    elif status < 400:
+        tally.accepted += 1
+    else:
+        tally.crashes += 1
+        if len(tally.examples) < 5:
+            tally.examples.append(f"{what}\n{status} {response.text[:500]}")
+
+
+def _reason(response) -> str | None:
+    try:
+        return response.json().get("refused")
+    except ValueError:
+        return None
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--profiles", type=int, default=1000)
     parser.add_argument("--args", type=int, default=300)
     parser.add_argument("--logs", type=int, default=500)
+    parser.add_argument("--web", type=int, default=0)
     parser.add_argument("--seed", type=int, default=1)
     args = parser.parse_args(argv)
     rng = random.Random(args.seed)
@@ -110,6 +157,8 @@ def main(argv=None) -> int:
         tmp = Path(directory)
         profiles, runs = fuzz_profiles(rng, args.profiles, tmp)
         tallies = [profiles, runs, fuzz_arguments(rng, args.args, tmp), fuzz_logs(rng, args.logs, tmp)]
+        if args.web:
+            tallies += fuzz_web(rng, args.web, tmp)
     for tally in tallies:
         print(tally.line())
     print(f"seed {args.seed}, {time.monotonic() - started:.0f} s")

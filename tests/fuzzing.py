@@ -243,6 +243,51 @@ def reference(rng: random.Random) -> str:
     return "".join(chr(rng.randrange(1, 0x3000)) for _ in range(rng.randrange(1, 60)))
 
 
+# -- web dashboard requests -------------------------------------------------------------------
+
+#: the dashboard's paths a fuzzer may ask (``/api/stop`` left out: a well-formed one ends the run)
+WEB_PATHS = ("/api/session", "/api/history", "/api/trend.csv", "/api/events", "/api/params", "/api/ack")
+#: JSON number and value tokens, well formed or not
+WEB_TOKENS = ("1", "-0", "2.5", "1e400", "-1e400", "1e-400", "NaN", "Infinity", "-Infinity", "nan", "9" * 400,
+              "-" + "9" * 17, str(2**53), str(2**53 + 1), "0x10", "01", "1.", ".5", "true", "null", '"5"', "[]", "{}",
+              '"\\ud800"', '"\\u0000"', "[[[[[[[[[1]]]]]]]]]")
+WEB_KEYS = ("values", "id", "gain", "setpoint", "P", "Tik", "Tdk", "locked", "", "é", "\u202e", "x" * 300)
+
+
+def web_body(rng: random.Random) -> bytes:
+    """A write's body: the page's own shapes with a value, a key or the bytes twisted, nested, cut or padded."""
+    key = rng.choice(WEB_KEYS)
+    value = rng.choice(WEB_TOKENS)
+    text = rng.choice([f'{{"values": {{"{key}": {value}}}}}', f'{{"id": {value}}}', f'{{"{key}": {value}}}',
+                       f'{{"values": {{"gain": {value}, "gain": 1}}}}', value, f'{{"values": {value}}}'])
+    kind = rng.randrange(6)
+    if kind == 1:       # nested
+        depth = rng.choice([2, 9, 1300, 2000])
+        text = rng.choice(["[", '{"a":']) * depth + value + rng.choice(["]", "}"]) * depth
+    elif kind == 2:     # cut anywhere
+        text = text[:rng.randrange(len(text) + 1)]
+    elif kind == 3:     # padded past the size limit, or near it
+        text = text[:-1] + ', "pad": "' + "x" * rng.choice([4000, 5000, 70_000]) + '"}'
+    data = text.encode("utf-8")
+    if kind == 4:       # bytes that are not UTF-8, or another encoding
+        data = rng.choice([data.replace(b"a", b"\xff"), b"\xef\xbb\xbf" + data, text.encode("utf-16"),
+                           b"\x00" + data])
+    return data
+
+
+def web_query(rng: random.Random) -> str:
+    """A URL query: known and unknown keys, repeated, empty or without ``=``, odd values and escapes."""
+    keys = ("from", "to", "session", "x", "", "FROM", "é", "%ff", "from%00", "k" * 300)
+    values = ("", "1", "-1", "nan", "inf", "1e400", "5", "0x1", "1" * 400, "%zz", "%00", "a b", "é", "\u202e")
+    pairs = []
+    for _ in range(rng.randrange(1, 4)):
+        key = rng.choice(keys)
+        pairs.append(key if rng.random() < 0.15 else f"{key}={rng.choice(values)}")
+        if rng.random() < 0.2:
+            pairs.append(pairs[-1])
+    return (";" if rng.random() < 0.1 else "&").join(pairs)
+
+
 class Outcome:
     """What one in-process CLI call did: exit code, output, and a traceback if it raised."""
 

@@ -279,3 +279,53 @@ def test_a_profile_naming_any_reference_validates_or_is_one_line_and_exit_2(tank
     _clean(outcome, f"validate with {'.'.join(REFERENCE_KEYS[kind])} = {reference!r}")
     assert outcome.code in (0, 2), outcome.err
     assert outcome.code == 0 or len(outcome.err.splitlines()) == 1, outcome.err
+
+
+# -- web dashboard requests -----------------------------------------------------------------------
+
+#: a write's body: the mutators of tests.fuzzing, or any bytes at all
+WEB_BODIES = st.one_of(st.builds(fuzzing.web_body, st.randoms(use_true_random=False)), st.binary(max_size=300))
+#: a URL query: the mutators of tests.fuzzing, or any text (percent-encoded but for = & %)
+WEB_QUERIES = st.one_of(st.builds(fuzzing.web_query, st.randoms(use_true_random=False)), st.text(max_size=60))
+
+
+@pytest.fixture(scope="module")
+def dashboard(tmp_path_factory):
+    from tests.web import live
+
+    stderr = tmp_path_factory.mktemp("web-fuzz") / "web.err"
+    with live.serving(stderr) as (run, dashboard, page):
+        yield run, page, lambda: live.tracebacks(stderr)
+
+
+def _answered(response, what: str) -> None:
+    """Never a 500 (503 is the documented busy answer), a refusal in JSON with its reason, no traceback."""
+    status = response.status_code
+    assert status < 500 or status == 503, f"{what}: {status} {response.text[:300]}"
+    if response.status_code >= 400:
+        refusal = response.json()
+        assert refusal["status"] == response.status_code and refusal["refused"], f"{what}: {refusal}"
+
+
+@settings(FAST, max_examples=150)
+@given(body=WEB_BODIES, path=st.sampled_from(["/api/params", "/api/ack"]))
+def test_any_write_body_is_answered_or_refused_with_a_reason_never_500(dashboard, body, path):
+    run, page, tracebacks = dashboard
+    _answered(page.http.post(path, content=body, headers=page.headers), f"POST {path} {body[:200]!r}")
+    assert run.executor.state.value == "active" and not tracebacks()
+
+
+@settings(FAST, max_examples=150)
+@given(query=WEB_QUERIES, path=st.sampled_from(fuzzing.WEB_PATHS))
+def test_any_url_query_is_answered_or_refused_with_a_reason_never_500(dashboard, query, path):
+    from urllib.parse import quote
+
+    run, page, tracebacks = dashboard
+    url = f"{path}?{quote(query, safe='=&;%')}"
+    if path in ("/api/params", "/api/ack"):
+        response = page.http.post(url, json={"values": {"gain": 2.0}} if path == "/api/params" else {"id": 1},
+                                  headers=page.headers)
+    else:
+        response = page.http.get(url, timeout=5)
+    _answered(response, f"{path} ?{query!r}")
+    assert run.executor.state.value == "active" and not tracebacks()

@@ -171,7 +171,8 @@ def main(args: argparse.Namespace) -> int:
 
 def _web_line(web: dict) -> str:
     """The dashboard's totals at the end of the run: changes, and refusals, busy answers, errors apart."""
-    parts = ["HTTP " + ", ".join(f"{status}: {n}" for status, n in web["by_status"].items())] if web["by_status"] else []
+    statuses = ", ".join(f"{status}: {n}" for status, n in web["by_status"].items())
+    parts = [f"HTTP {statuses}"] if statuses else []
     if web["streams_refused"]:
         parts.append(f"event streams refused a live slot: {web['streams_refused']}")
     detail = f" ({'; '.join(parts)})" if parts else ""

@@ -20,8 +20,9 @@ Every request passes :class:`~rtctl.web.security.AccessPolicy`'s ``Host``
 check, every ``/api`` request its ``Origin`` check and the check of its URL
 query, every write all of its write rules and the check of its body
 (:mod:`rtctl.web.inputs`: a malformed one is 400, 413 when too large, never
-500).  Every answer is counted (:mod:`rtctl.web.answers`).  Responses carry a content security policy that allows only this
-origin's scripts and no framing (no stop button inside someone else's page).
+500).  Every answer is counted (:mod:`rtctl.web.answers`).  Responses carry a
+content security policy that allows only this origin's scripts and no framing
+(no stop button inside someone else's page).
 """
 
 from __future__ import annotations
@@ -178,7 +179,7 @@ def build_app(hub: Hub, policy: AccessPolicy) -> Starlette:
         return _event_stream(stream())
 
     def write(what: str, keys: tuple[str, ...], empty_ok: bool = False):
-        """A write endpoint: the write rules, no query, a body of ``keys``; every refusal audited as ``what``.
+        """A write endpoint: the write rules, no query, a body of ``keys``; a bad one audited as ``what``.
 
         The handler takes the body and the client and answers (HTTP status, JSON body), or raises BadRequest.
         """
@@ -218,7 +219,8 @@ def build_app(hub: Hub, policy: AccessPolicy) -> Starlette:
     async def ack(body: dict, client: str) -> tuple[int, dict]:
         event_id = body.get("id")
         if not isinstance(event_id, int) or isinstance(event_id, bool):
-            raise BadRequest(400, f'expected {{"id": ALARM}} (an integer), found {kind(event_id) if "id" in body else "no id"}')
+            found = kind(event_id) if "id" in body else "no id"
+            raise BadRequest(400, f'expected {{"id": ALARM}} (an integer), found {found}')
         return hub.acknowledge(event_id, client)
 
     app = Starlette(routes=[

@@ -199,7 +199,8 @@ def test_a_technician_watches_tunes_and_stops_the_run(session):
     assert re.search(r"web: change from 127\.0\.0\.1:\d+ applied at cycle \d+ .*k_pendulum 130\.56 -> 140", stderr)
     assert "k_pendulum: 1000 above the maximum 500" in stderr
     assert re.search(r"k_arm -6\.21 -> -5, k_arm_rate -4\.22 -> -3\.5", stderr)
-    assert "rtctl run: web: 2 changes applied, 1 writes refused" in stderr
+    # the totals on stdout: the one refusal (422), no busy answer, no error
+    assert "web: 2 changes applied, 1 requests refused, 0 busy answers, 0 errors (HTTP 422: 1)" in stdout.splitlines()
 
 
 def _web_process(run) -> int:
