@@ -6,11 +6,12 @@ Over real HTTP on loopback against the real executor and web process
 
 from __future__ import annotations
 
+import asyncio
 import json
 import threading
 
+import httpx
 import pytest
-from starlette.testclient import TestClient
 
 from rtctl.profile.schema import WebConfig
 from rtctl.web.answers import AnswerTally, answer_class
@@ -155,10 +156,13 @@ def test_an_error_of_the_app_is_counted_apart_and_sent_to_the_runtime():
     def broken():
         raise RuntimeError("a bug")
     hub.snapshot = broken
-    client = TestClient(build_app(hub, AccessPolicy("127.0.0.1", 8080)), base_url="http://127.0.0.1:8080",
-                        raise_server_exceptions=False)
-    assert client.get("/api/history").status_code == 500
-    assert client.get("/api/history?x=1").status_code == 400
+    transport = httpx.ASGITransport(build_app(hub, AccessPolicy("127.0.0.1", 8080)), raise_app_exceptions=False)
+
+    async def get(path: str) -> int:
+        async with httpx.AsyncClient(transport=transport, base_url="http://127.0.0.1:8080") as client:
+            return (await client.get(path)).status_code
+    assert asyncio.run(get("/api/history")) == 500
+    assert asyncio.run(get("/api/history?x=1")) == 400
     hub.on_message(("status", {"state": "active"}))
     assert sent[-1] == ("answers", {"refused": 1, "busy": 0, "errors": 1, "by_status": {"400": 1, "500": 1},
                                     "streams_refused": 0})
