@@ -59,7 +59,7 @@ class PlantEmulator:
 
     def __init__(self, profile: Any, oversample: float = 2.0, faults: FaultPlan | None = None,
                  plant: PlantModel | None = None) -> None:
-        if oversample < 1.0:
+        if not oversample >= 1.0:  # NaN too
             raise ConfigError(f"emulator oversample must be >= 1 (a rate >= the controller's), got {oversample}")
         self.profile = profile
         require(profile, "the plant emulator")

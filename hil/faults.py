@@ -52,17 +52,20 @@ class FaultPlan:
 
     @staticmethod
     def add_arguments(parser: argparse.ArgumentParser) -> None:
+        from rtctl.commands.arguments import number, whole
+
+        time, span, probability = number("s", 0.0), number("s", 0.0, infinite=True), number("1", 0.0, 1.0)
         group = parser.add_argument_group("fault injection (times in s since the first command)")
-        group.add_argument("--latency", type=float, default=0.0, metavar="S", help="delay every reply by S seconds")
-        group.add_argument("--late-every", type=int, default=0, metavar="N", help="delay every N-th reply by --late-by more")
-        group.add_argument("--late-by", type=float, default=0.0, metavar="S", help="...by S seconds (after the master's timeout)")
-        group.add_argument("--drop", type=float, default=0.0, metavar="P", help="drop each reply with probability P")
-        group.add_argument("--corrupt", type=float, default=0.0, metavar="P", help="corrupt each reply with probability P")
-        group.add_argument("--freeze-at", type=float, default=None, metavar="T", help="freeze the encoder (values and sample counter) at T")
-        group.add_argument("--disconnect-at", type=float, default=None, metavar="T", help="drop the link at T")
-        group.add_argument("--disconnect-for", type=float, default=1.0, metavar="S", help="...for S seconds (inf = for good)")
-        group.add_argument("--silent-at", type=float, default=None, metavar="T", help="stop answering at T, link up")
-        group.add_argument("--silent-for", type=float, default=math.inf, metavar="S", help="...for S seconds (inf = for good)")
+        group.add_argument("--latency", type=time, default=0.0, metavar="S", help="delay every reply by S seconds")
+        group.add_argument("--late-every", type=whole(0), default=0, metavar="N", help="delay every N-th reply by --late-by more")
+        group.add_argument("--late-by", type=time, default=0.0, metavar="S", help="...by S seconds (after the master's timeout)")
+        group.add_argument("--drop", type=probability, default=0.0, metavar="P", help="drop each reply with probability P (0-1)")
+        group.add_argument("--corrupt", type=probability, default=0.0, metavar="P", help="corrupt each reply with probability P (0-1)")
+        group.add_argument("--freeze-at", type=time, default=None, metavar="T", help="freeze the encoder (values and sample counter) at T")
+        group.add_argument("--disconnect-at", type=time, default=None, metavar="T", help="drop the link at T")
+        group.add_argument("--disconnect-for", type=span, default=1.0, metavar="S", help="...for S seconds (inf = for good)")
+        group.add_argument("--silent-at", type=time, default=None, metavar="T", help="stop answering at T, link up")
+        group.add_argument("--silent-for", type=span, default=math.inf, metavar="S", help="...for S seconds (inf = for good)")
         group.add_argument("--silent-at-disable", action="store_true",
                            help="stop answering, for good, from the command that disables the drive")
         group.add_argument("--fault-seed", type=int, default=0, help="seed of the drop/corrupt draws")

@@ -207,6 +207,33 @@ def run_arguments(rng: random.Random, tmp: Path) -> list[str]:
     return argv
 
 
+@contextlib.contextmanager
+def hil_not_started():
+    """``rtctl hil serve`` / ``rtctl hil test`` in this process up to their start, which is stubbed.
+
+    Every check runs as it would; an argument list that passes them all reaches
+    the stub (``serve`` / ``closed_loop`` of :mod:`rtctl.commands.hil`), which
+    records its namespace in the list yielded and returns 0, so no emulator,
+    thread or process starts.  The closed loop's own entry raises, in case a
+    path around the stubs starts it.
+    """
+    from unittest import mock
+
+    started: list = []
+
+    def start(args) -> int:
+        started.append(args)
+        return 0
+
+    def never(args):
+        raise AssertionError("the closed loop started: the arguments were not refused first")
+
+    with mock.patch("rtctl.commands.hil.serve", start), \
+            mock.patch("rtctl.commands.hil.closed_loop", start, create=True), \
+            mock.patch("rtctl_hil.closed_loop.run_test", never):
+        yield started
+
+
 # -- the oracle -------------------------------------------------------------------------------
 
 # -- plugin references ----------------------------------------------------------------------------

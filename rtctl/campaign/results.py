@@ -17,6 +17,7 @@ and runs only the others.
 from __future__ import annotations
 
 import os
+import tempfile
 import time
 import uuid
 from pathlib import Path
@@ -47,14 +48,34 @@ def schema(parameters: list[str], metrics: dict[str, str]):
     return pa.schema([(name, types[kind]) for name, kind in columns.items()])
 
 
+def check_results_path(path: str) -> None:
+    """ConfigError (one line, exit 2) unless ``path`` is, or can be created as, a results directory.
+
+    A probe directory is created and removed again in ``path`` or, when it does
+    not exist yet, in its nearest existing parent, so ``/proc/x.parquet`` or a
+    read-only mount is found before the first trial runs, not after the run.
+    """
+    target = Path(os.path.abspath(path))
+    if target.exists() and not target.is_dir():
+        raise ConfigError(f"{path}: expected a results directory (NAME.parquet/ of part files), found a file")
+    existing = target
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        raise ConfigError(f"{path}: cannot create the results directory: {existing} is not a directory")
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".rtctl-probe-", dir=existing))
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot write the results there ({exc.strerror or exc})") from None
+
+
 class ResultsWriter:
     """Buffers rows and writes them as complete Parquet parts under ``path``."""
 
     def __init__(self, path: str, row_schema, flush_rows: int = 64, flush_seconds: float = 2.0) -> None:
         self.pa = _arrow()
         self.path = Path(path)
-        if self.path.exists() and not self.path.is_dir():
-            raise ConfigError(f"{path}: expected a results directory (NAME.parquet/ of part files), found a file")
+        check_results_path(path)
         self.path.mkdir(parents=True, exist_ok=True)
         self.schema = row_schema
         self.flush_rows = flush_rows

@@ -163,6 +163,9 @@ def load_campaign(path: str, overrides: dict[str, Any] | None = None) -> Campaig
         profile = load_profile(str(profile_path))
     except ConfigError as exc:
         raise converter.error(("profile",), "a profile that loads", f"<{exc}>") from None
+    if not spec.controllers:
+        raise converter.error(("controllers",), f"at least one controller ({DEFAULT_CONTROLLER}, "
+                              f"{', '.join(profile.controllers)})", [])
     controllers = []
     for i, name in enumerate(spec.controllers):
         resolved = profile.controller if name == DEFAULT_CONTROLLER else name
@@ -241,15 +244,17 @@ def _sweep(campaign: Campaign, target: str, raw: Any, converter: _Converter) -> 
     if draw.kind == "grid" and not draw.grid:
         raise converter.error(keypath + ("grid",), "at least one value", [])
     ends = {"uniform": draw.uniform, "grid": draw.grid, "value": (draw.value,)}.get(draw.kind, ())
-    for name, exponent, (_, nominals, (low, high)) in infos:
+    for name, exponent, (_, nominals, (low, high, above)) in infos:
         if draw.relative and any(n == 0.0 for n in nominals):
             raise converter.error(keypath + ("relative",), f"a target whose nominal value is not 0 (relative draws "
                                   f"are factors on it), found {name} = 0", "<nominal 0>")
         for nominal in nominals:
             for end in ends or ():
                 value = end ** exponent * nominal if draw.relative else end
-                if (low is not None and value < low) or (high is not None and value > high):
-                    limits = f"[{'-inf' if low is None else f'{low:g}'}, {'inf' if high is None else f'{high:g}'}]"
+                if (low is not None and (value < low or (above and value == low))) or \
+                        (high is not None and value > high):
+                    limits = (f"{'(' if above else '['}{'-inf' if low is None else f'{low:g}'}, "
+                              f"{'inf' if high is None else f'{high:g}'}]")
                     raise converter.error(keypath + (draw.kind,), f"values within {limits} (SI)"
                                           + (f" for {name}" if linked else ""), value)
     return Sweep(target, draw, unit, scales)
@@ -257,7 +262,7 @@ def _sweep(campaign: Campaign, target: str, raw: Any, converter: _Converter) -> 
 
 def target_info(campaign: Campaign, target: str, converter: _Converter,
                 keypath: tuple | None = None) -> tuple[str, list[float], tuple]:
-    """(SI dimension, nominal value per campaign controller, (low, high) range) of a sweep target."""
+    """(SI dimension, nominal value per campaign controller, (low, high, low excluded) range) of a sweep target."""
     keypath = keypath or ("parameters", target)
     profile = campaign.profile
     head, _, name = target.partition(".")
@@ -268,17 +273,17 @@ def target_info(campaign: Campaign, target: str, converter: _Converter,
         if name not in model.state_names:
             raise converter.error(keypath, f"initial.STATE with a state of {model.model} "
                                   f"({', '.join(model.state_names)})", target)
-        return "any", [float((profile.plant.initial or {}).get(name, 0.0))], (None, None)
+        return "any", [float((profile.plant.initial or {}).get(name, 0.0))], (None, None, False)
     if head == "noise":
         channels = {c.name: c for c in profile.io.inputs}
         if name not in channels:
             raise converter.error(keypath, f"noise.CHANNEL with an input channel ({', '.join(channels)})", target)
-        return channels[name].unit, [channels[name].noise], (0.0, None)
+        return channels[name].unit, [channels[name].noise], (0.0, None, False)
     if head == "link":
         if name not in LINK_FIELDS:
             raise converter.error(keypath, f"link.{', link.'.join(LINK_FIELDS)}", target)
         unit, nominal, high = LINK_FIELDS[name]
-        return unit, [nominal], (0.0, high)
+        return unit, [nominal], (0.0, high, False)
     if head == "controller":
         infos = [_params_field(profile.controllers[c].params, name, keypath, converter, f"{c} Params")
                  for c in campaign.controllers]
@@ -305,7 +310,6 @@ def _params_field(params: Any, name: str, keypath: tuple, converter: _Converter,
     meta = fields[name].metadata
     unit = meta.get("unit") or "1"
     low = meta.get("minimum")
-    if low is not None and meta.get("exclusive_minimum"):
-        low = math.nextafter(low, math.inf)
-    return ("any" if unit == "@unit" else unit), [float(value)], (low, meta.get("maximum"))
+    return ("any" if unit == "@unit" else unit), [float(value)], \
+        (low, meta.get("maximum"), low is not None and bool(meta.get("exclusive_minimum")))
 

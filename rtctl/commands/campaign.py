@@ -18,6 +18,7 @@ import os
 import sys
 import time
 
+from rtctl.commands.arguments import check_writable, whole
 from rtctl.errors import ConfigError
 
 
@@ -36,14 +37,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--figures", metavar="PREFIX", help="figure files PREFIX-success.png, PREFIX-metrics.png "
                         "(default: beside the results)")
     parser.add_argument("--no-figures", action="store_true", help="do not draw figures")
-    parser.add_argument("--worst", type=int, default=3, help="worst cases listed per controller")
+    parser.add_argument("--worst", type=whole(0), default=3, help="worst cases listed per controller")
 
 
 def main(args: argparse.Namespace) -> int:
     from rtctl.campaign import summary
     from rtctl.campaign.engine import Engine
     from rtctl.campaign.execute import default_output, run_campaign
-    from rtctl.campaign.results import read_results
+    from rtctl.campaign.results import check_results_path, read_results
     from rtctl.campaign.spec import load_campaign
     from rtctl.campaign.trials import expand
     from rtctl.log.progress import Progress
@@ -56,6 +57,10 @@ def main(args: argparse.Namespace) -> int:
     campaign = load_campaign(args.spec, overrides)
     trials = expand(campaign, args.trials)
     output = args.output or default_output(campaign)
+    check_results_path(output)  # the outputs before the first trial, not after the run
+    if args.figures and not args.no_figures:
+        for suffix in ("-success.png", "-metrics.png"):
+            check_writable("--figures", args.figures + suffix)
     engine = Engine(scheduler=args.scheduler, workers=args.workers, inline=args.inline)
     bar = Progress(label=campaign.spec.name, stream=sys.stderr)
 

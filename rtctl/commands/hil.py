@@ -23,7 +23,7 @@ import signal
 import sys
 import threading
 
-from rtctl.commands.arguments import seconds
+from rtctl.commands.arguments import check_writable, cpu, loopback_host, number, port, seconds
 
 LINKS = ("modbus-tcp", "modbus-rtu", "can", "serial")
 
@@ -37,22 +37,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     for p in (serve, test):
         p.add_argument("--profile", required=True, help="profile name or path")
         p.add_argument("--link", required=True, choices=LINKS)
-        p.add_argument("--oversample", type=float, default=1.0,
+        p.add_argument("--oversample", type=number("1", 1.0), default=1.0,
                        help="plant ticks per controller scan (>= 1; the plant is also integrated to every read and command)")
         FaultPlan.add_arguments(p)
-    serve.add_argument("--host", default="127.0.0.1", help="TCP links: loopback address to listen on")
-    serve.add_argument("--port", type=int, default=0, help="TCP links: port (0: a free one)")
+    serve.add_argument("--host", type=loopback_host, default="127.0.0.1",
+                       help="TCP links: loopback address to listen on (127.x.x.x or localhost; not resolved)")
+    serve.add_argument("--port", type=port, default=0, help="TCP links: port (0: a free one)")
     serve.add_argument("--duration", type=seconds, help="stop after this many seconds")
     serve.add_argument("--record", metavar="FILE", help="write the true plant trajectory to FILE (.npz)")
-    serve.add_argument("--cpu", type=int, default=None, help="pin the emulator to this CPU")
+    serve.add_argument("--cpu", type=cpu, default=None, help="pin the emulator to this CPU")
     serve.add_argument("--priority", type=int, default=70,
                        help="SCHED_FIFO priority of the emulator, below the runtime's (0: leave the scheduler alone)")
     test.add_argument("--duration", type=seconds, default=10.0, help="closed-loop seconds")
     test.add_argument("--controller", help="one of the profile's controllers (default: the profile's)")
     test.add_argument("--no-rt", action="store_true", help="skip SCHED_FIFO / mlockall in the runtime")
-    test.add_argument("--cpu", type=int, default=None, help="pin the emulator and the runtime to this one CPU")
+    test.add_argument("--cpu", type=cpu, default=None, help="pin the emulator and the runtime to this one CPU")
     test.add_argument("--json", metavar="FILE", help="also write the report as JSON")
-    test.add_argument("--tolerance", type=float, default=None,
+    test.add_argument("--tolerance", type=number("any", 0.0), default=None,
                       help="allowed HIL - sim difference of the pendulum-angle RMS, rad, or for a settle: profile "
                            "of the settling time, s (default: see docs)")
 
@@ -62,8 +63,14 @@ def main(args: argparse.Namespace) -> int:
     from rtctl.profile.loader import load_profile
 
     require(load_profile(args.profile), f"rtctl hil {args.hil_command}")
-    if args.hil_command == "serve":
-        return serve(args)
+    output = args.record if args.hil_command == "serve" else args.json
+    if output:  # before the emulator starts, not after the run
+        check_writable("--record" if args.hil_command == "serve" else "--json", output)
+    return serve(args) if args.hil_command == "serve" else closed_loop(args)
+
+
+def closed_loop(args: argparse.Namespace) -> int:
+    """``rtctl hil test``: the closed loop against an emulator, the simulated run, the report."""
     from rtctl_hil.closed_loop import format_report, run_test
 
     report = run_test(args)

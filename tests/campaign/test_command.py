@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 
 import pandas
+import pytest
 
 from rtctl.log.plots import png_size
 
@@ -88,3 +89,24 @@ def test_ctrl_c_stops_cleanly_with_the_finished_rows_kept(rtctl_cmd, tmp_path):
     assert "interrupted:" in stderr and "Traceback" not in stderr
     kept = pandas.read_parquet(out)
     assert 0 < len(kept) < 400 and kept["status"].eq("ok").all()
+
+
+@pytest.mark.parametrize("flags, message", [
+    (["--output", "/proc/x.parquet"], "/proc/x.parquet: cannot write the results there"),
+    (["--output", "{tmp}/spec.yaml"], "spec.yaml: expected a results directory"),
+    (["--output", "{tmp}/spec.yaml/x.parquet"], "is not a directory"),
+    (["--figures", "/proc/nope/x"], "--figures /proc/nope/x-success.png: no such directory /proc/nope"),
+    (["--worst", "-1"], "argument --worst: expected a whole number >= 0, found '-1'"),
+])
+def test_bad_outputs_and_flags_are_one_line_before_the_first_trial(tmp_path, flags, message):
+    """An unwritable --output or --figures is found before the trials run, not after (the run is not lost)."""
+    from tests import fuzzing
+
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(CART.replace("duration: 2 s", "duration: 0.1 s"))
+    flags = [f.replace("{tmp}", str(tmp_path)) for f in flags]
+    output = [] if "--output" in flags else ["--output", str(tmp_path / "out.parquet")]
+    outcome = fuzzing.call(["campaign", str(spec), "--inline", "--trials", "1", *output, *flags])
+    assert outcome.crash is None, f"{type(outcome.crash).__name__}: {outcome.crash}"
+    assert outcome.code == 2 and outcome.err.count("\n") == 1 and message in outcome.err, outcome.err
+    assert outcome.out == "" and not (tmp_path / "out.parquet").exists()   # no trial ran

@@ -83,6 +83,12 @@ def test_default_controller_follows_the_profile(tmp_path):
     ("noise.pendulum_angle", "noise.pendulum", "expected noise.CHANNEL with an input channel (arm_angle, pendulum_angle)"),
     ("initial.pendulum_angle", "initial.rod", "expected initial.STATE with a state of rotary-pendulum"),
     ("profile: quanser-rip", "profile: quanser", "profile: expected a profile that loads"),
+    ("controllers: [lqr, fo-lqr]", "controllers: []", "controllers: expected at least one controller (default, "),
+    # a motor without torque balances nothing: the plant's Params refuse K_t = 0, and so does the spec
+    ("plant.arm_damping: {uniform: [0, 1.0e-4]}", "plant.torque_constant: {value: 0}",
+     "parameters.plant.torque_constant.value: expected values within (0, inf] (SI), found 0.0"),
+    ("plant.arm_damping: {uniform: [0, 1.0e-4]}", "plant.torque_constant: {uniform: [0 %, 120 %], relative: true}",
+     "parameters.plant.torque_constant.uniform: expected values within (0, inf] (SI), found 0.0"),
 ])
 def test_errors_are_one_line_with_file_and_line(tmp_path, change, line, message):
     text = QUANSER.replace(change, line)

@@ -58,6 +58,26 @@ def test_a_bad_can_url_is_one_line_and_exit_2(url, says):
     assert run.stderr.count("\n") == 1 and "Traceback" not in run.stderr and says in run.stderr, run.stderr
 
 
+@pytest.mark.parametrize("port", [0, 65536, -1])
+@pytest.mark.parametrize("where", ["profile", "url", "query"])
+def test_socketcand_ports_outside_1_65535_fail_validate_wherever_they_are_given(tmp_path, port, where):
+    """docs/bad-input.md: ports 0, 65536 and -1 are refused, whether in io.links.can, the URL or ?port=."""
+    import yaml
+
+    from tests import fuzzing
+
+    data = fuzzing.profile_data(PROFILE)
+    data["io"]["links"]["can"].update(interface="socketcand", **({"port": port} if where == "profile" else {}))
+    data["io"]["backend"] = "can"
+    path = tmp_path / "p.yaml"
+    path.write_text(yaml.safe_dump(data))
+    url = {"profile": [], "url": ["--io", f"can://socketcand/127.0.0.1:{port}/can0"],
+           "query": ["--io", f"can://socketcand/127.0.0.1:29536/can0?port={port}"]}[where]
+    outcome = fuzzing.call(["validate", str(path), *url])
+    assert outcome.crash is None and outcome.code == 2 and outcome.err.count("\n") == 1, outcome.err
+    assert ("port" in outcome.err and str(port) in outcome.err), outcome.err
+
+
 def test_a_bus_name_the_daemon_refuses_is_one_line_and_exit_3(device):
     url = device.url.rsplit("/", 1)[0] + "/nosuchbus"
     with pytest.raises(TransportError, match="< error could not open bus >"):

@@ -83,8 +83,8 @@ class Params:
     back_emf_constant: float = quantity("V*s/rad", 0.0186, minimum=0.0,
                                         doc=f"K_v, motor speed constant ({_SEED}), read as back-EMF "
                                             "constant at the motor shaft (printed 'rad/(s·V)')")
-    torque_constant: float = quantity("N*m/A", 0.0135, minimum=0.0,
-                                      doc=f"K_t, motor torque constant ({_SEED})")
+    torque_constant: float = quantity("N*m/A", 0.0135, minimum=0.0, exclusive_minimum=True,
+                                      doc=f"K_t, motor torque constant ({_SEED}); 0 would be a motor with no torque")
     rotor_inertia: float = quantity("kg*m^2", 7e-6, minimum=0.0,
                                     doc=f"I_r, rotor inertia ({_SEED})")
     gear_ratio: float = quantity("1", 26.9, minimum=0.0, exclusive_minimum=True,

@@ -49,8 +49,8 @@ class Params:
                                        doc=f"R_m, DC motor's resistance ({_SEED})")
     motor_inductance: float = quantity("H", 47.0e-3, minimum=0.0,
                                        doc=f"L_m, DC motor's inductance ({_SEED}); not in the equations")
-    torque_constant: float = quantity("N*m/A", 0.028, minimum=0.0,
-                                      doc=f"K_t, DC motor's torque constant ({_SEED})")
+    torque_constant: float = quantity("N*m/A", 0.028, minimum=0.0, exclusive_minimum=True,
+                                      doc=f"K_t, DC motor's torque constant ({_SEED}); 0 would be a motor with no torque")
     back_emf_constant: float = quantity("V*s/rad", 0.028, minimum=0.0,
                                         doc=f"K_m, motor's back-EMF constant ({_SEED})")
     arm_inertia: float = quantity("kg*m^2", 1.23e-4, minimum=0.0, exclusive_minimum=True,
