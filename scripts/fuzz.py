@@ -3,12 +3,14 @@
 Each input goes through rtctl in this process (``rtctl validate`` for
 profiles, then ``rtctl run --fast`` for the ones that validate, checking every
 value written stays inside its channel's limits; ``rtctl run`` with bad flags;
-``rtctl report`` for damaged logs).  Prints, per kind: tried, rejected cleanly
+``rtctl report`` for damaged logs; ``rtctl campaign`` with bad flags and
+spec mutants, inline, 1 trial of 20 ms; ``rtctl hil serve|test`` with bad
+flags, their start stubbed so nothing starts).  Prints, per kind: tried, rejected cleanly
 (one line, exit 2), accepted, and tracebacks (must be 0), and the first few
 crashes in full.  The property-based tests in ``tests/test_fuzz_inputs.py``
 run the same mutators, briefly, in the suite.
 
-    .venv/bin/python scripts/fuzz.py [--profiles 1000] [--args 300] [--logs 500] [--seed 1]
+    .venv/bin/python scripts/fuzz.py [--profiles 1000] [--args 300] [--logs 500] [--campaign 100] [--hil 500] [--seed 1]
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ from tests import fuzzing  # noqa: E402
 class Tally:
     def __init__(self, kind: str) -> None:
         self.kind = kind
-        self.tried = self.rejected = self.accepted = self.crashes = self.unsafe = 0
+        self.tried = self.rejected = self.accepted = self.crashes = self.unsafe = self.failed = 0
         self.examples: list[str] = []
 
     def add(self, outcome: fuzzing.Outcome, what: str) -> None:
@@ -42,6 +44,8 @@ class Tally:
                 self.examples.append(f"{what}\n{detail}")
         elif outcome.code == 0:
             self.accepted += 1
+        elif self.kind == "campaign" and outcome.code == 1:
+            self.failed += 1    # ran, and a trial failed to run (documented exit 1)
         else:
             self.rejected += 1
 
@@ -51,6 +55,8 @@ class Tally:
                     f"{self.rejected:>5}  tracebacks {self.crashes}")
         text = (f"{self.kind:<9} tried {self.tried:>5}  rejected cleanly {self.rejected:>5}  accepted {self.accepted:>5}  "
                 f"tracebacks {self.crashes}")
+        if self.kind == "campaign":
+            text += f"  ran with a failed trial (exit 1) {self.failed}"
         return text + (f"  written outside limits {self.unsafe}" if self.kind == "profiles" else "")
 
 
@@ -82,6 +88,23 @@ def fuzz_arguments(rng: random.Random, count: int, tmp: Path) -> Tally:
     return tally
 
 
+def fuzz_campaign(rng: random.Random, count: int, tmp: Path) -> Tally:
+    tally = Tally("campaign")
+    for _ in range(count):
+        argv = fuzzing.campaign_arguments(rng, tmp)
+        tally.add(fuzzing.call(argv), "rtctl " + " ".join(argv))
+    return tally
+
+
+def fuzz_hil(rng: random.Random, count: int, tmp: Path) -> Tally:
+    tally = Tally("hil")
+    for _ in range(count):
+        argv = fuzzing.hil_arguments(rng, tmp)
+        with fuzzing.hil_not_started():
+            tally.add(fuzzing.call(argv), "rtctl " + " ".join(argv))
+    return tally
+
+
 def fuzz_logs(rng: random.Random, count: int, tmp: Path) -> Tally:
     tally = Tally("logs")
     sources = {}
@@ -102,6 +125,8 @@ def main(argv=None) -> int:
     parser.add_argument("--profiles", type=int, default=1000)
     parser.add_argument("--args", type=int, default=300)
     parser.add_argument("--logs", type=int, default=500)
+    parser.add_argument("--campaign", type=int, default=100)
+    parser.add_argument("--hil", type=int, default=500)
     parser.add_argument("--seed", type=int, default=1)
     args = parser.parse_args(argv)
     rng = random.Random(args.seed)
@@ -109,7 +134,8 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory() as directory:
         tmp = Path(directory)
         profiles, runs = fuzz_profiles(rng, args.profiles, tmp)
-        tallies = [profiles, runs, fuzz_arguments(rng, args.args, tmp), fuzz_logs(rng, args.logs, tmp)]
+        tallies = [profiles, runs, fuzz_arguments(rng, args.args, tmp), fuzz_logs(rng, args.logs, tmp),
+                   fuzz_campaign(rng, args.campaign, tmp), fuzz_hil(rng, args.hil, tmp)]
     for tally in tallies:
         print(tally.line())
     print(f"seed {args.seed}, {time.monotonic() - started:.0f} s")

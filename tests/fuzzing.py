@@ -234,6 +234,72 @@ def hil_not_started():
         yield started
 
 
+def campaign_arguments(rng: random.Random, tmp: Path) -> list[str]:
+    """``rtctl campaign`` arguments: a shipped spec (sometimes with one value changed), one or two flags with
+    bad or edge values; always ``--inline`` with results under ``tmp``, 1 trial of 20 ms unless a flag says else."""
+    specs = sorted((REPO / "campaigns").glob("*.yaml"))
+    spec = str(rng.choice(specs))
+    if rng.random() < 0.3:
+        spec = str(write_spec_mutant(rng, Path(spec), tmp))
+    elif rng.random() < 0.1:
+        spec = rng.choice([str(tmp / "missing.yaml"), str(tmp), str(REPO / "firmware_profiles" / "cp1h-cart.yaml")])
+    argv = ["campaign", spec, "--inline", "--trials", "1", "--duration", "20 ms", "--output", str(tmp / "out.parquet")]
+    flags = {
+        "--output": ["/proc/x.parquet", str(tmp / "file.txt"), str(tmp / "missing" / "deep" / "x.parquet"),
+                     str(tmp / "file.txt" / "x.parquet"), "/nonexistent/x.parquet"],
+        "--figures": ["/proc/nope/x", str(tmp / "fig"), str(tmp / "missing" / "x"), str(tmp / "file.txt")],
+        "--trials": ["0", "-1", "x", "2"],   # no huge counts: the trial cap is another change
+        "--duration": ["0", "-1 s", "nan", "1e400", "2 kg", "abc", "1 ms", "inf"],
+        "--controller": ["nope", "default", "lqr", "", "plc-flow"],
+        "--seed": ["-1", "x", str(2**70), "3"],
+        "--time-limit": ["0", "-1", "nan", "60 s", "2 kg", "1e400"],
+        "--workers": ["0", "-1", "1", "x"],
+        "--scheduler": ["tcp://127.0.0.1:1", ""],
+        "--worst": ["-1", "0", "x", "2", str(2**70)],
+    }
+    (tmp / "file.txt").write_text("a file, not a folder\n")
+    chosen = rng.sample(sorted(flags), rng.choice([1, 1, 2]))
+    for flag in chosen:
+        argv += [flag, rng.choice(flags[flag])]
+    return argv + ([] if "--figures" in chosen else ["--no-figures"])
+
+
+def write_spec_mutant(rng: random.Random, spec: Path, tmp: Path) -> Path:
+    """``spec`` (a campaign file) with one value twisted or replaced, written under ``tmp`` (its profile by name)."""
+    data = yaml.safe_load(spec.read_text(encoding="utf-8"))
+    path = rng.choice([p for p in _paths(data) if p])
+    parent, key = _get(data, path[:-1]), path[-1]
+    parent[key] = _numeric_twist(rng, parent[key]) if rng.random() < 0.6 else rng.choice(INTERESTING + ([],))
+    out = tmp / f"spec-{rng.randrange(10**6)}.yaml"
+    out.write_text(yaml.safe_dump(data, allow_unicode=True), encoding="utf-8")
+    return out
+
+
+def hil_arguments(rng: random.Random, tmp: Path) -> list[str]:
+    """``rtctl hil serve`` / ``rtctl hil test`` arguments: one to three flags with bad or edge values (run them
+    under :func:`hil_not_started`: nothing starts)."""
+    command = rng.choice(["serve", "test"])
+    argv = ["hil", command, "--profile", rng.choice(PROFILES + ("no-such-profile",)),
+            "--link", rng.choice(["modbus-tcp", "modbus-rtu", "can", "serial", "nope"])]
+    numbers = ["nan", "inf", "-inf", "-1", "0", "0.5", "1", "2", "1e400", "x", "", "2 ms", "5 kg", "-0", "1e-300"]
+    flags = {flag: numbers for flag in ("--oversample", "--latency", "--late-by", "--drop", "--corrupt", "--freeze-at",
+                                        "--disconnect-at", "--disconnect-for", "--silent-at", "--silent-for",
+                                        "--duration", "--late-every", "--fault-seed")}
+    flags["--cpu"] = ["-1", "0", "1", "99", "x", str(2**70)]
+    if command == "serve":
+        flags.update({"--host": ["", "0.0.0.0", "::1", "[::1]", "localhost", "127.0.0.1", "127.1.2.3", " 127.0.0.1",
+                                 "no.such.host.invalid", "10.0.0.1", "LOCALHOST"],
+                      "--port": ["-1", "0", "65535", "65536", "x", str(2**70)],
+                      "--record": ["/proc/x.npz", str(tmp / "ok.npz"), str(tmp), str(tmp / "missing" / "x.npz")],
+                      "--priority": ["-5", "0", "100", "x", "50"]})
+    else:
+        flags.update({"--json": ["/proc/x.json", str(tmp / "ok.json"), str(tmp), str(tmp / "missing" / "x.json")],
+                      "--tolerance": numbers, "--controller": ["nope", "lqr", "", "default"]})
+    for flag in rng.sample(sorted(flags), rng.choice([1, 2, 3])):
+        argv += [flag, rng.choice(flags[flag])]
+    return argv + (["--silent-at-disable"] if rng.random() < 0.1 else [])
+
+
 # -- the oracle -------------------------------------------------------------------------------
 
 # -- plugin references ----------------------------------------------------------------------------

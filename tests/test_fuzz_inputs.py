@@ -4,8 +4,9 @@ Hypothesis drives the mutators of :mod:`tests.fuzzing` (the same ones
 ``scripts/fuzz.py`` runs for longer) through the CLI in this process.  Each
 input gives a documented exit code and at most one error line, never a
 traceback; a mutant profile that validates also runs, and everything it
-writes stays inside its channels' limits.  Plus the issue's named cases, one
-by one.
+writes stays inside its channels' limits.  The ``rtctl campaign`` mutants run
+inline (1 trial of 20 ms); the ``rtctl hil`` ones stop at the emulator's start
+(stubbed: nothing starts).  Plus the issue's named cases, one by one.
 """
 
 from __future__ import annotations
@@ -46,6 +47,27 @@ def test_mutated_profiles_validate_cleanly_and_run_when_valid(tmp_path, rng):
 def test_bad_run_arguments_are_one_line_and_a_documented_exit(tmp_path, rng):
     argv = fuzzing.run_arguments(rng, tmp_path)
     _clean(fuzzing.call(argv), "rtctl " + " ".join(argv))
+
+
+@settings(FAST, max_examples=25)
+@given(rng=st.randoms(use_true_random=False))
+def test_bad_campaign_arguments_are_one_line_and_a_documented_exit(tmp_path, rng):
+    """``rtctl campaign`` mutants (inline, 1 trial of 20 ms): exit 0, 1 (a trial failed to run) or 2, never a traceback."""
+    argv = fuzzing.campaign_arguments(rng, tmp_path)
+    outcome = fuzzing.call(argv)
+    _clean(outcome, "rtctl " + " ".join(argv))
+    assert outcome.code in (0, 1, 2), f"rtctl {' '.join(argv)}: exit {outcome.code}"
+
+
+@settings(FAST, max_examples=150)
+@given(rng=st.randoms(use_true_random=False))
+def test_bad_hil_arguments_are_one_line_and_exit_2_or_reach_the_start(tmp_path, rng):
+    """``rtctl hil serve|test`` mutants, the start stubbed (nothing starts): refused in one line, or accepted."""
+    argv = fuzzing.hil_arguments(rng, tmp_path)
+    with fuzzing.hil_not_started() as started:
+        outcome = fuzzing.call(argv)
+    _clean(outcome, "rtctl " + " ".join(argv))
+    assert (outcome.code, len(started)) in ((0, 1), (2, 0)), f"rtctl {' '.join(argv)}: exit {outcome.code}"
 
 
 @pytest.fixture(scope="module")
