@@ -62,12 +62,13 @@ def test_bad_campaign_arguments_are_one_line_and_a_documented_exit(tmp_path, rng
 @settings(FAST, max_examples=150)
 @given(rng=st.randoms(use_true_random=False))
 def test_bad_hil_arguments_are_one_line_and_exit_2_or_reach_the_start(tmp_path, rng):
-    """``rtctl hil serve|test`` mutants, the start stubbed (nothing starts): refused in one line, or accepted."""
+    """``rtctl hil serve|test`` mutants, the start stubbed (nothing starts): refused in one line (exit 2; 3 for a
+    port in use), or accepted."""
     argv = fuzzing.hil_arguments(rng, tmp_path)
     with fuzzing.hil_not_started() as started:
         outcome = fuzzing.call(argv)
     _clean(outcome, "rtctl " + " ".join(argv))
-    assert (outcome.code, len(started)) in ((0, 1), (2, 0)), f"rtctl {' '.join(argv)}: exit {outcome.code}"
+    assert (outcome.code, len(started)) in ((0, 1), (2, 0), (3, 0)), f"rtctl {' '.join(argv)}: exit {outcome.code}"
 
 
 @pytest.fixture(scope="module")

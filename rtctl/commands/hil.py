@@ -66,7 +66,23 @@ def main(args: argparse.Namespace) -> int:
     output = args.record if args.hil_command == "serve" else args.json
     if output:  # before the emulator starts, not after the run
         check_writable("--record" if args.hil_command == "serve" else "--json", output)
+    if args.hil_command == "serve" and args.port and args.link in ("modbus-tcp", "can"):
+        _check_listen(args.host, args.port)
     return serve(args) if args.hil_command == "serve" else closed_loop(args)
+
+
+def _check_listen(host: str, port: int) -> None:
+    """TransportError (one line, exit 3) when ``host:port`` cannot be listened on now (another server has it)."""
+    import socket
+
+    from rtctl.errors import TransportError
+
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)   # as the servers do: TIME_WAIT is no obstacle
+        try:
+            probe.bind((host, port))
+        except OSError as exc:
+            raise TransportError(f"--host {host} --port {port}: cannot listen there ({exc.strerror or exc})") from None
 
 
 def closed_loop(args: argparse.Namespace) -> int:

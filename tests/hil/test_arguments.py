@@ -85,3 +85,19 @@ def test_good_arguments_reach_the_start_with_their_values(argv):
         assert args.disconnect_for == math.inf and args.silent_at == 2.0 and args.silent_for == 0.5
     if "--late-by" in argv:
         assert args.late_by == 0.002 and args.late_every == 5 and args.tolerance == 0.01
+
+
+@pytest.mark.parametrize("link", ["modbus-tcp", "can"])
+def test_a_port_another_server_listens_on_is_one_line_and_exit_3_before_the_emulator_starts(link):
+    import socket
+
+    with socket.socket() as other:
+        other.bind(("127.0.0.1", 0))
+        other.listen(1)
+        port = other.getsockname()[1]
+        with fuzzing.hil_not_started() as started:
+            outcome = fuzzing.call(["hil", "serve", "--profile", "quanser-rip", "--link", link, "--priority", "0",
+                                    "--port", str(port)])
+    assert outcome.crash is None and not started, outcome.err
+    assert outcome.code == 3 and outcome.err.count("\n") == 1, outcome.err
+    assert f"--port {port}: cannot listen there (Address already in use)" in outcome.err
