@@ -51,12 +51,12 @@ def seconds(text: str) -> float:
 
 
 def number(dimension: str = "1", minimum: float | None = None, maximum: float | None = None, *,
-           above: bool = False, infinite: bool = False) -> Callable[[str], float]:
+           infinite: bool = False) -> Callable[[str], float]:
     """An argparse type: a finite quantity of ``dimension`` (a bare number is SI; ``2 ms``, ``50 %``) in
-    [``minimum``, ``maximum``] (``above``: > ``minimum``); with ``infinite`` also ``inf`` (for good)."""
+    [``minimum``, ``maximum``]; with ``infinite`` also ``inf`` (for good)."""
     from rtctl.units import parse_quantity
 
-    low = "" if minimum is None else f"{'>' if above else '>='} {minimum:g}"
+    low = "" if minimum is None else f">= {minimum:g}"
     high = "" if maximum is None else f"<= {maximum:g}"
     wanted = " and ".join(w for w in (low, high) if w) or "any value"
     wanted = f"a finite number {wanted}" + (" (or inf)" if infinite else "")
@@ -68,8 +68,7 @@ def number(dimension: str = "1", minimum: float | None = None, maximum: float | 
             value = parse_quantity(text, dimension)
         except ValueError:
             raise argparse.ArgumentTypeError(f"expected {wanted}, found {text!r}") from None
-        if (minimum is not None and (value < minimum or (above and value == minimum))) or \
-                (maximum is not None and value > maximum):
+        if (minimum is not None and value < minimum) or (maximum is not None and value > maximum):
             raise argparse.ArgumentTypeError(f"expected {wanted}, found {text!r}")
         return value
 
