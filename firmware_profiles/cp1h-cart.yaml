@@ -131,13 +131,17 @@ hmi:
     - {address: 13, name: latency_max,     source: "stats:latency.max", type: uint32, unit: s, scale: 1 us}
     - {address: 15, name: overruns,        source: "stats:overruns", type: uint16}
     # inverted region, angle PID(190): C = SV, C+1 = P, C+2 = Tik, C+3 = Tdk, C+4 = sampling period
-    - {address: 100, name: angle_SV,  source: "param:angle.set_value", type: uint16, writable: true, minimum: 0, maximum: 65535, controllers: [plc-flow]}
+    # SV (C): the set point in engineering units through the loop's PV scaling, on the same word as before
+    # (0 = -180 deg .. 65535 = +180 deg), writable only in the range the machine holds (docs/plc-flow.md, "Set points"):
+    # an angle SV off upright holds the cart 6.9 m/rad off its SV and steps of 0.1 deg with cart SV steps ran it into
+    # the travel guard in simulation; +-0.05 deg (a zero trim, the sensor's count is 0.088 deg) held in every sequence.
+    - {address: 100, name: angle_SV,  source: "param:setpoint.angle", type: uint16, unit: rad, scale: 0.00549324788281 deg, offset: -180 deg, writable: true, minimum: -0.05 deg, maximum: 0.05 deg, max_step: 0.1 deg, within: balance, controllers: [plc-flow]}
     - {address: 101, name: angle_P,   source: "param:angle.proportional_band", type: uint16, writable: true, check: pid190-p, group: angle-pid, controllers: [plc-flow]}
     - {address: 102, name: angle_Tik, source: "param:angle.integral_constant", type: uint16, writable: true, check: pid190-ti, group: angle-pid, controllers: [plc-flow]}
     - {address: 103, name: angle_Tdk, source: "param:angle.derivative_constant", type: uint16, writable: true, check: pid190-td, group: angle-pid, controllers: [plc-flow]}
     - {address: 104, name: angle_period, source: "param:angle.sampling_period", type: uint16, controllers: [plc-flow]}
-    # inverted region, cart PID(190), the same words
-    - {address: 110, name: cart_SV,   source: "param:cart.set_value", type: uint16, writable: true, minimum: 0, maximum: 65535, controllers: [plc-flow]}
+    # inverted region, cart PID(190), the same words; SV 0 = -250 mm .. 65535 = +250 mm, writable inside +-100 mm
+    - {address: 110, name: cart_SV,   source: "param:setpoint.cart", type: uint16, unit: m, scale: 0.00762951094835 mm, offset: -250 mm, writable: true, minimum: -100 mm, maximum: 100 mm, max_step: 50 mm, within: "travel:cart_position", controllers: [plc-flow]}
     - {address: 111, name: cart_P,    source: "param:cart.proportional_band", type: uint16, writable: true, check: pid190-p, group: cart-pid, controllers: [plc-flow]}
     - {address: 112, name: cart_Tik,  source: "param:cart.integral_constant", type: uint16, writable: true, check: pid190-ti, group: cart-pid, controllers: [plc-flow]}
     - {address: 113, name: cart_Tdk,  source: "param:cart.derivative_constant", type: uint16, writable: true, check: pid190-td, group: cart-pid, controllers: [plc-flow]}
@@ -146,6 +150,15 @@ hmi:
     - {address: 120, name: swing_gain,   source: "param:swing.gain", type: float32, writable: true, minimum: 0, maximum: 10, controllers: [plc-flow]}
     - {address: 122, name: swing_accel,  source: "param:swing.accel_limit", type: float32, unit: m/s^2, writable: true, minimum: 0, maximum: 10, controllers: [plc-flow]}
     - {address: 124, name: swing_target, source: "param:swing.target", type: float32, writable: true, minimum: -20, maximum: 20, controllers: [plc-flow]}
+# The braking-distance travel guard of the cart (rtctl/blocks/travel_guard.py, used by plc-flow): it trips when
+# |x| + v*t_r + v^2/(2 a) reaches the limit (v from the encoder's difference per scan, unfiltered: one 4 um count
+# in 10 ms is 0.4 mm/s), brakes the speed command to 0 at a, then faults.  From the drive's 2 m/s that is 70 mm
+# before the limit, so the cart stops inside 240 mm, 10 mm before the end stops.
+travel:
+  - position: cart_position
+    limit: 240 mm
+    deceleration: 50 m/s^2      # R88D-KP: 150 N force limit on 0.606 kg (cart + pendulum) is 248 m/s^2; a fifth of it
+    reaction_time: 15 ms        # one 10 ms scan + the drive's 5 ms velocity loop
 controller: plc-flow
 controllers:
   plc-flow:

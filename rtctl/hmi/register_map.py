@@ -12,8 +12,14 @@ Writes are checked here, before anything reaches the program:
 * a write must cover whole values and whole groups (a 32-bit value written as
   two single-register writes is refused, so it can never apply half);
 * only ``writable`` registers, and none in read-only mode;
-* the engineering value within ``minimum``/``maximum``;
+* the engineering value within ``minimum``/``maximum`` (for a set point the
+  range the machine can hold, checked against ``travel`` / ``balance`` when
+  the profile is loaded: ``within``);
 * PID(190) words within the instruction's ranges (``check``).
+
+A write further than ``max_step`` from the present value is refused when the
+scan applies it (:class:`rtctl.scan.lifecycle.Mailbox`: it needs the value of
+that cycle), through the same refusal path.
 
 A refusal is a Modbus exception code (:data:`ILLEGAL_ADDRESS`,
 :data:`ILLEGAL_VALUE`) and a one-line reason.
@@ -272,7 +278,8 @@ class RegisterMap:
                 "table": r.table, "address": c.address, "words": r.words, "name": c.name,
                 "type": c.type, "unit": c.unit, "scale": c.scale, "offset": c.offset,
                 "writable": bool(c.writable and not self.read_only),
-                "minimum": c.minimum, "maximum": c.maximum, "check": c.check,
+                "minimum": c.minimum, "maximum": c.maximum, "max_step": c.max_step, "within": c.within,
+                "check": c.check,
                 "group": c.group, "source": c.source, "controllers": list(c.controllers),
             })
         return rows
@@ -287,6 +294,10 @@ class RegisterMap:
             low = "" if row["minimum"] is None else f"{row['minimum']:g}"
             high = "" if row["maximum"] is None else f"{row['maximum']:g}"
             limits = f"{low}..{high}" if (low or high) else ""
+            if row["max_step"] is not None:
+                limits += f" step {row['max_step']:g}"
+            if row["within"]:
+                limits += f" in {row['within']}"
             if row["check"] != "none":
                 limits = (limits + " " if limits else "") + str(row["check"])
             writable = "yes" if row["writable"] else "no"

@@ -5,7 +5,9 @@ has: channel signals and initial states its built plant has (when it has one);
 at least one input and one output channel; scaling ranges that are not
 empty; output limits in order; every ``safe`` value inside its channel's
 limits; reconnect back-off bounds in order; an overvoltage rule whose
-continuous limit is below its peak; HMI ranges in order; retained names
+continuous limit is below its peak; HMI ranges in order, and a set
+point's range (``within``) inside the travel or balance limit it names;
+``travel`` axes on input channels in m; retained names
 once each; ``settle`` naming its channels.  Each failure is one
 line naming the key path (``error(keypath, expected, found)`` adds the file
 and line).
@@ -74,13 +76,50 @@ def check_profile(profile: Profile, error: ErrorFactory) -> None:
         if disturbance.end is not None and disturbance.end < disturbance.start:
             raise error(("plant", "disturbances", i, "end"), f"a time >= start ({disturbance.start:g} s)",
                         disturbance.end)
+    _check_travel(profile, error)
     if profile.hmi is not None:
         for i, register in enumerate(profile.hmi.registers):
             if register.minimum is not None and register.maximum is not None and register.minimum > register.maximum:
                 raise error(("hmi", "registers", i, "maximum"), f"a value >= minimum ({register.minimum:g})",
                             register.maximum)
+            if register.within is not None:
+                _check_within(profile, register, ("hmi", "registers", i), error)
     if profile.retain is not None:
         _check_retain(profile, error)
+
+
+def _check_travel(profile: Profile, error: ErrorFactory) -> None:
+    """``travel``: each axis's position an input channel in m, named once."""
+    units = {c.name: c.unit for c in profile.io.inputs}
+    seen: list[str] = []
+    for i, axis in enumerate(profile.travel):
+        if units.get(axis.position) != "m" or axis.position in seen:
+            metres = ", ".join(name for name, unit in units.items() if unit == "m") or "none"
+            raise error(("travel", i, "position"), f"an input channel in m, once ({metres})", axis.position)
+        seen.append(axis.position)
+
+
+def _check_within(profile: Profile, register, keypath: tuple, error: ErrorFactory) -> None:
+    """A set point's writable range inside the machine limit its ``within`` names (travel:CHANNEL or balance)."""
+    kind, _, channel = register.within.partition(":")
+    if kind == "travel":
+        axis = next((a for a in profile.travel if a.position == channel), None)
+        if axis is None:
+            axes = ", ".join(f"travel:{a.position}" for a in profile.travel) or "no travel axes"
+            raise error(keypath + ("within",), f"travel:CHANNEL of an axis of the profile's travel ({axes})",
+                        register.within)
+        unit, low, high, what = "m", -axis.limit, axis.limit, f"the travel limit ±{axis.limit:g} m of {channel}"
+    elif register.within == "balance" and profile.balance is not None:
+        watch = profile.balance
+        unit, low, high = "rad", watch.upright - watch.region, watch.upright + watch.region
+        what = f"the balance region {watch.upright:g} ± {watch.region:g} rad"
+    else:
+        raise error(keypath + ("within",), "travel:CHANNEL or balance (with a balance section)", register.within)
+    if register.unit != unit:
+        raise error(keypath + ("unit",), f"{unit}, the unit of {what}", register.unit)
+    for key, bound in (("minimum", register.minimum), ("maximum", register.maximum)):
+        if bound is None or not low < bound < high:
+            raise error(keypath + (key,), f"a {unit} value inside {what}, not on or beyond it", bound)
 
 
 def _check_retain(profile: Profile, error: ErrorFactory) -> None:

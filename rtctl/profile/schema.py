@@ -161,6 +161,10 @@ class HmiRegister:
     check: Literal["none", "pid190-p", "pid190-ti", "pid190-td"] = option("none", doc="PID(190) word check on the raw value")
     group: str | None = option(None, doc="registers of one group must be written in one request and apply together")
     controllers: tuple[str, ...] = option((), doc="served only while one of these controllers runs; empty = always")
+    max_step: float | None = quantity("@unit", None, minimum=0.0, exclusive_minimum=True,
+                                      doc="writes changing the present value by more than this are refused")
+    within: str | None = option(None, doc="the machine limit a set point's minimum..maximum must lie inside: "
+                                          "travel:CHANNEL (a travel axis's limit) or balance (upright ± region)")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -240,6 +244,18 @@ class BalanceWatch:
     region: float = quantity("rad", 0.5235987755982988, minimum=0.0, exclusive_minimum=True,
                              doc="balanced while |angle - upright| (wrapped) stays below this; default 30 deg")
     position: str | None = option(None, doc="input channel of the cart position (m) or arm angle (rad)")
+
+
+@dataclass(frozen=True, kw_only=True)
+class TravelAxis:
+    """A linear axis's braking-distance guard (:class:`rtctl.blocks.travel_guard.TravelGuard`)."""
+
+    position: str = option(doc="input channel of the axis position (m)")
+    limit: float = quantity("m", minimum=0.0, exclusive_minimum=True, doc="|position| the axis must stop inside")
+    deceleration: float = quantity("m/s^2", minimum=0.0, exclusive_minimum=True,
+                                   doc="a_brake: the braking deceleration the drive can do, commanded at a trip")
+    reaction_time: float = quantity("s", 0.0, minimum=0.0, doc="position sample to the drive braking: scan + drive response")
+    speed_filter: float = quantity("s", 0.0, minimum=0.0, doc="first-order lag on the speed estimate; 0 = none")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -324,6 +340,7 @@ class Profile:
     status: tuple[StatusField, ...] = option((), doc="the live status line's figures; empty = the program's status()")
     balance: BalanceWatch | None = option(None, doc="pendulum profiles: what the end-of-run verdict watches")
     settle: SettleWatch | None = option(None, doc="set-point loops: what the end-of-run settling verdict judges")
+    travel: tuple[TravelAxis, ...] = option((), doc="linear axes: the braking-distance travel guard of each")
     web: WebConfig | None = option(None, doc="the web dashboard of rtctl run; none = only with --web")
     retain: RetainConfig | None = option(None, doc="values kept across restarts of rtctl run; none = nothing kept")
     path: str = option("", doc="file it was loaded from (set by the loader)")

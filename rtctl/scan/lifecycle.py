@@ -9,7 +9,7 @@ from __future__ import annotations
 import enum
 import threading
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 
 from rtctl.errors import ConfigError
 
@@ -54,10 +54,21 @@ class ParameterChange:
         return self.done.is_set() and self.error is None
 
 
-class Mailbox:
-    """Thread-safe queue of parameter changes; the executor drains it in housekeeping."""
+#: one parameter's largest change per write: (max_step in SI, the register that states it, its unit)
+MaxStep = tuple[float, str, str]
 
-    def __init__(self) -> None:
+
+class Mailbox:
+    """Thread-safe queue of parameter changes; the executor drains it in housekeeping.
+
+    ``max_steps`` (parameter -> :data:`MaxStep`, from the profile's HMI map)
+    refuses a group in which a parameter would move further than its
+    ``max_step`` from its present value: a set point is changed in steps the
+    machine can follow, whichever client wrote it (HMI, dashboard, test).
+    """
+
+    def __init__(self, max_steps: Mapping[str, MaxStep] | None = None) -> None:
+        self.max_steps = dict(max_steps or {})
         self._queue: deque[ParameterChange] = deque()
         #: groups applied (the scan's only note that a new parameter set exists) and refused
         self.applied = 0
@@ -94,6 +105,7 @@ class Mailbox:
                 for name, value in request.changes:
                     if name not in before:
                         raise ConfigError(f"no online parameter {name!r}")
+                    self._check_step(name, value, before[name])
                     set_parameter(name, value)
                     done.append(name)
             except (ConfigError, ValueError) as exc:
@@ -105,3 +117,12 @@ class Mailbox:
                 self.applied += 1
             request.cycle = cycle
             request.done.set()
+
+    def _check_step(self, name: str, value: float, present: float) -> None:
+        """ConfigError when ``value`` is further from ``present`` than the parameter's max_step."""
+        limit = self.max_steps.get(name)
+        if limit is not None and not abs(value - present) <= limit[0]:
+            max_step, register, unit = limit
+            unit = "" if unit == "1" else f" {unit}"
+            raise ConfigError(f"{register}: a step of {value - present:+g}{unit} (from {present:g} to {value:g}) is "
+                              f"larger than its max_step {max_step:g}{unit}; write it in smaller steps")

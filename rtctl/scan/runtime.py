@@ -21,6 +21,7 @@ from rtctl.profile.schema import Profile
 from rtctl.scaling.linear import InputStage, OutputStage
 from rtctl.scan.clock import MonotonicClock, SimulatedClock
 from rtctl.scan.executor import Executor
+from rtctl.scan.lifecycle import MaxStep
 from rtctl.transports.base import Transport
 
 CALIBRATION_SCANS = 200
@@ -67,13 +68,26 @@ def build_executor(profile: Profile, program: Program, transport: Transport, *, 
     scan = profile.scan
     if clock is None:
         clock = SimulatedClock() if simulated else MonotonicClock(int(scan.realtime.spin * 1e9))
-    return Executor(
+    executor = Executor(
         period_s=scan.period, clock=clock, transport=transport, program=program,
         image=new_image(profile), input_stage=input_stage or InputStage(profile.io.inputs),
         output_stage=OutputStage(profile.io.outputs), watchdog=scan.watchdog,
         fault_policy=profile.io.fault, realtime=scan.realtime if (realtime and not simulated) else None,
         housekeepers=housekeepers, duration_s=duration_s, freeze_gc=simulated and scan.realtime.gc != "normal",
         retained=retained, warn=warn)
+    executor.mailbox.max_steps = max_steps(profile)
+    return executor
+
+
+def max_steps(profile: Profile) -> dict[str, MaxStep]:
+    """The ``max_step`` of each ``param:`` target of the HMI map (the smallest, when several registers name one)."""
+    steps: dict[str, MaxStep] = {}
+    for register in profile.hmi.registers if profile.hmi else ():
+        kind, _, name = register.source.partition(":")
+        if kind == "param" and register.max_step is not None and (
+                name not in steps or register.max_step < steps[name][0]):
+            steps[name] = (register.max_step, register.name, register.unit)
+    return steps
 
 
 def check_feasible(profile: Profile, transport: Transport, controller: str | None) -> dict[str, float]:

@@ -45,6 +45,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 from rtctl.machines.cp1h_cart.energy_pump import EnergyPump
+from rtctl.machines.cp1h_cart.set_points import SetPoints
 from rtctl.blocks.limits import Limit
 from rtctl.blocks.pid190 import Pid190, Pid190Words, words_from_gains
 from rtctl.blocks.program import BlockSet
@@ -58,6 +59,7 @@ from rtctl.profile.fields import number, option, quantity
 from rtctl.profile.schema import Profile
 from rtctl.blocks.pulse import CP1H_OUTPUT_LIMIT
 from rtctl.blocks.scl import LinearScale
+from rtctl.blocks.travel_guard import TRAVEL_GUARD, TravelGuard
 
 #: the two PID(190) blocks of the inverted region, as named in parameters and the HMI
 LOOPS = ("angle", "cart")
@@ -142,9 +144,12 @@ class PlcSwingBalance(BlockSet, Program):
     trace_names = ("region", "pulse_frequency", "direction", "cart_speed", "energy", "mv_angle", "mv_cart",
                    "transitions")
 
-    def __init__(self, params: Params, angle_scale: LinearScale, angle_valid: tuple[float, float]) -> None:
+    def __init__(self, params: Params, angle_scale: LinearScale, angle_valid: tuple[float, float],
+                 guard: TravelGuard | None = None) -> None:
         super().__init__()
         self.params = params
+        #: the braking-distance travel guard of the cart axis (the profile's ``travel``), or None
+        self.guard = guard
         self.angle_scale = angle_scale
         self.input_rung = InputRung(params.angle_word_bits, angle_valid,
                                     math.inf if params.travel_limit is None else params.travel_limit,
@@ -173,8 +178,10 @@ class PlcSwingBalance(BlockSet, Program):
         self.pump = EnergyPump(params.pendulum_frequency ** 2, s.gain, s.accel_limit, self.speed_max,
                                s.centring, s.damping, s.rate_filter, s.target)
         self.zoning = Zoning(params.boundary, params.hysteresis)
-        #: online parameters: both PID(190) blocks' words, the swing-up rungs' gain, accel_limit, target
-        self.named_blocks = {**dict(zip(LOOPS, self.pids)), "swing": self.pump}
+        #: online parameters: both PID(190) blocks' words, the swing-up rungs' gain, accel_limit, target,
+        #: and both SV words as engineering set points (setpoint.angle in rad, setpoint.cart in m)
+        self.set_points = SetPoints(dict(zip(LOOPS, self.pids)), {"angle": self.angle_pv, "cart": self.cart_pv})
+        self.named_blocks = {**dict(zip(LOOPS, self.pids)), "swing": self.pump, "setpoint": self.set_points}
         self.forward_bit = float(params.positive_direction_bit)
         self.reverse_bit = 1.0 - self.forward_bit
         self._reset_state()
@@ -192,6 +199,8 @@ class PlcSwingBalance(BlockSet, Program):
         self.zoning.reset()
         self.pump.reset()
         self.input_rung.reset()
+        if self.guard is not None:
+            self.guard.reset()
 
     def bind(self, image: ProcessImage) -> None:
         (self.angle_index, self.position_index, self.end_stop_index, self.frequency_index,
@@ -213,6 +222,13 @@ class PlcSwingBalance(BlockSet, Program):
         if fault is not None:
             return self._stop(image, fault)
         position = image.inputs[self.position_index]
+        guard = self.guard
+        if guard is not None and guard.update(position, dt):
+            # rung 1b: the stopping point reached the travel limit: brake at the guard's deceleration, then stop
+            if guard.stopped:
+                return self._stop(image, TRAVEL_GUARD)
+            self._pulse_output(image, guard.command)
+            return None
         angle = self.angle_scale.update(rung.word)
         # rung 2: angle rate, zoning
         pump = self.pump
@@ -238,7 +254,21 @@ class PlcSwingBalance(BlockSet, Program):
             angle_mv = angle_pid.execute(True, self.angle_pv.update(angle), dt)
             mv = self.mv_range.update(angle_mv + cart_mv - self.centre)
             speed = (mv - self.centre) * self.speed_per_count
-        # rung 4: pulse output
+        self.region = region
+        self.angle = angle
+        self.position = position
+        self.mv = mv
+        self._pulse_output(image, speed)
+        trace = self.trace
+        trace[0] = region
+        trace[4] = pump.energy
+        trace[5] = angle_pid.mv
+        trace[6] = cart_pid.mv
+        trace[7] = self.zoning.transitions
+        return None
+
+    def _pulse_output(self, image: ProcessImage, speed: float) -> None:
+        """Rung 4: the speed command (m/s, + toward +x) as pulse frequency and direction, limited to frequency_max."""
         if speed >= 0.0:
             frequency = speed / self.per_pulse
             direction = self.forward_bit
@@ -248,26 +278,16 @@ class PlcSwingBalance(BlockSet, Program):
         frequency = math.floor(frequency + 0.5)
         if frequency > self.frequency_max:
             frequency = self.frequency_max
-        self.region = region
-        self.angle = angle
-        self.position = position
         self.speed = speed
-        self.mv = mv
         self.frequency = frequency
         self.direction = direction
         outputs = image.outputs
         outputs[self.frequency_index] = frequency
         outputs[self.direction_index] = direction
         trace = self.trace
-        trace[0] = region
         trace[1] = frequency
         trace[2] = direction
         trace[3] = speed
-        trace[4] = pump.energy
-        trace[5] = angle_pid.mv
-        trace[6] = cart_pid.mv
-        trace[7] = self.zoning.transitions
-        return None
 
     def _stop(self, image: ProcessImage, reason: str) -> str:
         self.fault = reason
@@ -301,4 +321,30 @@ def make(params: Params, profile: Profile) -> PlcSwingBalance:
                               f"match the drive's gear ({plant.travel_per_rev * 1e3:g} mm per {plant.pulses_per_rev:g} "
                               f"pulses = {drive * 1e6:g} um)")
     scale, valid = angle_block(params.angle_input, None, None, profile, kind="plc-flow")
-    return PlcSwingBalance(params, scale, valid)
+    return PlcSwingBalance(params, scale, valid, travel_guard(params.position_input, profile))
+
+
+def travel_guard(position_input: str, profile: Profile) -> TravelGuard | None:
+    """The guard of the profile's ``travel`` axis on ``position_input`` (None without one), checked against the plant.
+
+    The axis must stop inside the plant's end stops (``travel_half_range``),
+    and its deceleration must be one the drive can do: at most the force
+    limit over the moving mass (cart + pendulum), when the plant has those.
+    """
+    index = next((i for i, a in enumerate(profile.travel) if a.position == position_input), None)
+    if index is None:
+        return None
+    axis = profile.travel[index]
+    plant = profile.plant.params if profile.plant is not None else None
+    rail = getattr(plant, "travel_half_range", None)
+    if rail is not None and not axis.limit < rail:
+        raise ConfigError(f"plc-flow: travel[{index}].limit {axis.limit * 1e3:g} mm ({position_input}) is not inside the "
+                          f"plant's end stops at ±{rail * 1e3:g} mm (travel_half_range)")
+    if all(hasattr(plant, key) for key in ("force_limit", "cart_mass", "pendulum_mass")):
+        most = plant.force_limit / (plant.cart_mass + plant.pendulum_mass)
+        if axis.deceleration > most:
+            raise ConfigError(f"plc-flow: travel[{index}].deceleration {axis.deceleration:g} m/s^2 ({position_input}) is more "
+                              f"than the drive can do: force_limit {plant.force_limit:g} N over "
+                              f"{plant.cart_mass + plant.pendulum_mass:g} kg = {most:.4g} m/s^2")
+    return TravelGuard(axis.limit, axis.deceleration, reaction_time=axis.reaction_time,
+                       speed_filter=axis.speed_filter, name=f"travel guard ({position_input})")
