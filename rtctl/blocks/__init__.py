@@ -26,6 +26,7 @@ from rtctl.blocks.ramps import Ramp
 from rtctl.blocks.scl import LinearScale, from_bcd, require_binary, signed_word, to_bcd
 from rtctl.blocks.selection import limit, maximum, minimum, mux, select
 from rtctl.blocks.timers import TOF, TON, TP
+from rtctl.blocks.travel_guard import TRAVEL_GUARD, TravelGuard
 from rtctl.blocks.zoning import Zoning, wrap_angle
 
 #: CODESYS / IEC spellings of the blocks whose rtctl class name differs
@@ -37,7 +38,8 @@ __all__ = [
     "Block", "BlockSet", "CTD", "CTU", "CTUD", "DEADBAND", "DERIVATIVE", "Deadband", "Derivative", "FirstOrderLag",
     "F_TRIG", "HYSTERESIS", "Hysteresis", "INTEGRAL", "Integral", "LIMIT", "LIMITALARM", "Limit", "LimitAlarm",
     "LinearScale", "MAX", "MIN", "MUX", "MovingAverage", "PID", "Pid", "Pid190", "Pid190Words", "PulseScaling",
-    "RAMP", "RS", "R_TRIG", "Ramp", "Range", "SCL", "SEL", "SR", "TOF", "TON", "TP", "Zoning", "from_bcd",
+    "RAMP", "RS", "R_TRIG", "Ramp", "Range", "SCL", "SEL", "SR", "TOF", "TON", "TP", "TRAVEL_GUARD", "TravelGuard",
+    "Zoning", "from_bcd",
     "gains_from_words", "limit", "maximum", "minimum", "mux", "require_binary", "select", "signed_word", "to_bcd",
     "words_from_gains", "wrap_angle",
 ]

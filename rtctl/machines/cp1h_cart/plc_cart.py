@@ -25,6 +25,10 @@ One scan, rung by rung:
    faults (:class:`~rtctl.machines.cp1h_cart.plc_inputs.InputRung`, as the seed's flow):
    angle word outside the sensor's range or frozen while pulses move, |x| at
    ``travel_limit`` or the end-stop input;
+1b. the travel guard (:class:`~rtctl.blocks.travel_guard.TravelGuard`, the
+   profile's ``travel`` axis on the cart position, when it has one): once the
+   stopping point at the present speed reaches its limit, the speed command is
+   braked to 0 at its deceleration (rung 4's pulses) and then the flow faults;
 2. angle-rate rung (every scan, both regions) and zoning;
 3. pendulum region: swing-up rungs -> speed register V;
    inverted region: cart PID(190) on the x PV word, angle PID(190) on the θ
