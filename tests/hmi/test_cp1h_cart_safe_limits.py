@@ -12,8 +12,12 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import pytest
 from pymodbus.client import ModbusTcpClient
 
+import rtctl.testing
+from rtctl.errors import ConfigError
+from rtctl.hmi.register_map import WriteRefused
 from rtctl.hmi.server import HmiServer
 from rtctl.profile.loader import load_profile
 from rtctl.scan.runtime import build_program
@@ -71,3 +75,20 @@ def test_a_set_point_inside_the_range_applies_and_a_step_past_max_step_is_refuse
             assert "max_step" in server.refusals[-1].reason
         finally:
             client.close()
+
+
+def test_the_dashboards_check_refuses_the_same_values_by_name():
+    profile, server = _cp1h_cart()
+    for name, value in (("angle_SV", -math.pi), ("angle_SV", math.radians(1.0)), ("cart_SV", 0.25)):
+        with pytest.raises(WriteRefused) as info:
+            server.map.decode_values({name: value})
+        assert info.value.code == 3 and name in info.value.reason
+    assert server.map.decode_values({"cart_SV": 0.05}) == (("setpoint.cart", pytest.approx(0.05, abs=4e-6)),)
+
+
+def test_max_step_holds_for_every_writer_of_the_mailbox():
+    with rtctl.testing.session("cp1h-cart") as s:
+        s.set_parameters(**{"setpoint.cart": 0.05})
+        with pytest.raises(ConfigError, match=r"cart_SV: a step of \+0\.05.* larger than its max_step 0\.05 m"):
+            s.set_parameters(**{"setpoint.cart": 0.1000001})
+        assert s.parameters()["setpoint.cart"] == pytest.approx(0.05, abs=4e-6)
