@@ -51,7 +51,7 @@ from rtctl.errors import ConfigError
 from rtctl.profile.fields import number, option, quantity
 from rtctl.profile.loader import _Converter, find_profile, load_profile
 from rtctl.profile.yaml_source import read_yaml
-from rtctl.profile.schema import Disturbance, Profile
+from rtctl.profile.schema import MAX_DISTURBANCES, Disturbance, Profile
 
 DEFAULT_CONTROLLER = "default"
 LINK_FIELDS = {"latency": ("s", 0.0, None), "jitter": ("s", 0.0, None), "drop": ("1", 0.0, 1.0)}
@@ -102,7 +102,8 @@ class CampaignSpec:
                                  doc="wall time after which a trial is stopped and recorded as failed")
     experiment: str | None = option(None, doc="a scenario of the profile's machine (quanser-rip: '1'..'5')")
     initial: dict[str, float] = quantity("any", None, doc="fixed initial states over plant.initial")
-    disturbances: tuple[Disturbance, ...] = option((), doc="disturbances added to the profile's")
+    disturbances: tuple[Disturbance, ...] = option((), max_items=MAX_DISTURBANCES,
+                                                   doc="disturbances added to the profile's")
     references: dict[str, float] = quantity("any", None, doc="state or input channel -> reference (a setpoint) for "
                                                              "the RMS errors (states default to 0)")
     settle: dict[str, float] = quantity("any", None, doc="not a pendulum: state or input channel -> tolerance about "

@@ -35,9 +35,9 @@ def number(default: Any = MISSING, *, minimum: float | None = None, maximum: flo
     return _field(default, minimum=minimum, maximum=maximum, exclusive_minimum=exclusive_minimum, doc=doc)
 
 
-def option(default: Any = MISSING, *, doc: str = "") -> Any:
-    """Any other field (str, bool, Literal, nested dataclass, tuple, dict)."""
-    return _field(default, doc=doc)
+def option(default: Any = MISSING, *, max_items: int | None = None, doc: str = "") -> Any:
+    """Any other field (str, bool, Literal, nested dataclass, tuple, dict); ``max_items`` bounds a list's length."""
+    return _field(default, doc=doc, **({"max_items": max_items} if max_items is not None else {}))
 
 
 def _field(default: Any, **metadata: Any) -> Any:

@@ -178,7 +178,8 @@ class _Generator:
             return {"enum": list(args)}
         if origin is tuple:
             if len(args) == 2 and args[1] is Ellipsis:
-                return {"type": "array", "items": self.type(args[0], meta, unit)}
+                bound = {"maxItems": meta["max_items"]} if meta.get("max_items") is not None else {}
+                return {"type": "array", "items": self.type(args[0], meta, unit), **bound}
             return {"type": "array", "prefixItems": [self.type(a, meta, unit) for a in args],
                     "minItems": len(args), "maxItems": len(args), "items": False}
         if origin is dict:

@@ -211,6 +211,8 @@ class _Converter:
         if origin is tuple:
             if not isinstance(value, list):
                 raise self.error(keypath, "a list", value)
+            if meta.get("max_items") is not None and len(value) > meta["max_items"]:
+                raise self.error(keypath, f"at most {meta['max_items']} items", f"<{len(value)} items>")
             if len(args) == 2 and args[1] is Ellipsis:
                 return tuple(self.convert(v, args[0], keypath + (i,), meta, unit) for i, v in enumerate(value))
             if len(value) != len(args):

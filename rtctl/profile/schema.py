@@ -13,6 +13,11 @@ from typing import Any, Literal
 
 from rtctl.profile.fields import number, option, quantity
 
+#: the most channels in each of ``io.inputs`` and ``io.outputs``, and the most disturbances in one list
+#: (a profile's ``plant.disturbances``; a campaign spec's own): refused at load, before any is converted
+MAX_CHANNELS = 256
+MAX_DISTURBANCES = 1000
+
 
 @dataclass(frozen=True, kw_only=True)
 class LinearScaling:
@@ -73,8 +78,8 @@ class FaultPolicy:
 @dataclass(frozen=True, kw_only=True)
 class IOConfig:
     backend: str = option("sim", doc="transport name ('sim', 'modbus-tcp', ...) or URL")
-    inputs: tuple[Channel, ...] = option(doc="sensor channels, process-image order")
-    outputs: tuple[Channel, ...] = option(doc="actuator channels, process-image order")
+    inputs: tuple[Channel, ...] = option(max_items=MAX_CHANNELS, doc="sensor channels, process-image order")
+    outputs: tuple[Channel, ...] = option(max_items=MAX_CHANNELS, doc="actuator channels, process-image order")
     fault: FaultPolicy = option(FaultPolicy())
     links: dict[str, Any] = option(None, doc="per-transport settings, keyed by transport name")
 
@@ -99,7 +104,7 @@ class PlantConfig:
     params: Any = option(doc="the model's Params")
     initial: dict[str, float] = quantity("any", None, doc="initial state by state name (others 0)")
     max_step: float = quantity("s", 1e-3, minimum=1e-6, maximum=0.1, doc="longest RK4 sub-step")
-    disturbances: tuple[Disturbance, ...] = option(())
+    disturbances: tuple[Disturbance, ...] = option((), max_items=MAX_DISTURBANCES)
     seed: int = number(0, minimum=0, doc="seed of the sensor-noise generator")
 
 

@@ -13,8 +13,19 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from yaml.composer import Composer
+from yaml.resolver import Resolver
 
 from rtctl.errors import ConfigError
+
+try:                        # libyaml's parser (5 x faster); the composer above it stays Python, to bound it
+    from yaml.cyaml import CParser as _Parser
+except ImportError:         # PyYAML without libyaml: its pure-Python reader, scanner and parser
+    class _Parser(yaml.reader.Reader, yaml.scanner.Scanner, yaml.parser.Parser):
+        def __init__(self, stream: str) -> None:
+            yaml.reader.Reader.__init__(self, stream)
+            yaml.scanner.Scanner.__init__(self)
+            yaml.parser.Parser.__init__(self)
 
 
 def dotted(keypath: tuple) -> str:
@@ -26,7 +37,7 @@ def dotted(keypath: tuple) -> str:
 
 #: the largest profile file read, bytes, and the most YAML nodes (after aliases) and nesting levels in it
 MAX_PROFILE_BYTES = 4 * 1024 * 1024
-MAX_NODES = 200_000
+MAX_NODES = 40_000
 MAX_DEPTH = 64
 
 _MAP_TAG = "tag:yaml.org,2002:map"
@@ -40,16 +51,20 @@ _SCALAR_TAGS = {f"tag:yaml.org,2002:{name}" for name in ("str", "int", "float", 
 def read_yaml(path: Path) -> tuple[Any, dict[tuple, int]]:
     """The file's values and ``{key path: line}``; a malformed, oversized or binary file is one ConfigError line."""
     text = read_text(path)
+    loader = _BoundedLoader(text)
     try:
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
+        node = loader.get_single_node()
+    except _TooLarge as exc:
+        raise ConfigError(f"{path}:{exc.line}: expected {exc.expected}, found {exc.found}") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"{path}:{mark.line + 1}" if mark else str(path)
         problem = getattr(exc, "problem", None) or str(exc)
+        if "nesting depth" in problem:  # libyaml's own bound (1000 levels), met first when its scanner looks ahead
+            raise ConfigError(f"{where}: expected at most {MAX_DEPTH} levels of nesting, found deeper nesting") from None
         raise ConfigError(f"{where}: malformed YAML: {problem}") from None
-    except RecursionError:
-        raise ConfigError(f"{path}: top level: expected at most {MAX_DEPTH} levels of nesting, "
-                          "found far deeper nesting") from None
+    finally:
+        loader.dispose()
     if node is None:
         raise ConfigError(f"{path}: the profile is empty")
     marks: dict[tuple, int] = {}
@@ -77,6 +92,45 @@ def read_text(path: Path) -> str:
         raise ConfigError(f"{path}:{line}: expected UTF-8 text, found byte 0x{data[exc.start]:02x} "
                           f"(latin-1 or another encoding?); save it as UTF-8") from None
     return text.removeprefix("\ufeff")
+
+
+class _TooLarge(Exception):
+    """More than :data:`MAX_DEPTH` levels or :data:`MAX_NODES` nodes met while composing, at ``line`` (1-based)."""
+
+    def __init__(self, line: int, expected: str, found: str) -> None:
+        super().__init__(line)
+        self.line, self.expected, self.found = line, expected, found
+
+
+class _BoundedLoader(Composer, _Parser, Resolver):
+    """YAML text -> nodes (the safe resolver), composing stops at the first node deeper than :data:`MAX_DEPTH` or past :data:`MAX_NODES`.
+
+    The composer pulls events as it needs them, so a file of 100 000 ``[`` is
+    refused after reading about :data:`MAX_DEPTH` of them, in at most
+    ``MAX_DEPTH`` levels of Python recursion, and a file of a million short
+    list items after :data:`MAX_NODES` of them (aliases are counted later, by
+    the builder, each time they are used).
+    """
+
+    def __init__(self, stream: str) -> None:
+        _Parser.__init__(self, stream)
+        Composer.__init__(self)
+        Resolver.__init__(self)
+        self.depth = 0
+        self.nodes = 0
+
+    def compose_node(self, parent, index):
+        self.nodes += 1
+        if self.depth > MAX_DEPTH:
+            raise _TooLarge(self.peek_event().start_mark.line + 1, f"at most {MAX_DEPTH} levels of nesting",
+                            "deeper nesting")
+        if self.nodes > MAX_NODES:
+            raise _TooLarge(self.peek_event().start_mark.line + 1, f"at most {MAX_NODES} YAML values", "more")
+        self.depth += 1
+        try:
+            return super().compose_node(parent, index)
+        finally:
+            self.depth -= 1
 
 
 _CONSTRUCTOR = yaml.constructor.SafeConstructor()
