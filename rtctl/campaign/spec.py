@@ -52,6 +52,7 @@ from rtctl.profile.fields import number, option, quantity
 from rtctl.profile.loader import _Converter, find_profile, load_profile
 from rtctl.profile.yaml_source import read_yaml
 from rtctl.profile.schema import MAX_DISTURBANCES, Disturbance, Profile
+from rtctl.scan.session import duration_bound
 
 DEFAULT_CONTROLLER = "default"
 LINK_FIELDS = {"latency": ("s", 0.0, None), "jitter": ("s", 0.0, None), "drop": ("1", 0.0, 1.0)}
@@ -193,6 +194,9 @@ def load_campaign(path: str, overrides: dict[str, Any] | None = None) -> Campaig
     for name, tolerance in (spec.settle or {}).items():
         if not tolerance > 0.0:
             raise converter.error(("settle", name), "a tolerance > 0", tolerance)
+    longest, expected = duration_bound(profile)
+    if spec.duration > longest:
+        raise converter.error(("duration",), expected, f"<{spec.duration:.10g} s>")
     if spec.experiment is not None:
         _check_experiment(profile, spec.experiment, converter)
     campaign = Campaign(spec, str(path), profile, profile_path.read_text(encoding="utf-8"), tuple(controllers), (),

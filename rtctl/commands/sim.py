@@ -17,6 +17,7 @@ from rtctl.log.progress import Progress
 from rtctl.machine import SimOptions
 from rtctl.plugins import require_machine
 from rtctl.profile.loader import load_profile, read_override
+from rtctl.scan.session import check_duration
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -75,6 +76,8 @@ def _run(args: argparse.Namespace) -> int:
     if args.controller:
         for name in args.controller:
             profile.controller_config(name)
+    if args.duration is not None:
+        check_duration(profile, args.duration, "--duration")
     results = []
     for name in names:
         progress = Progress(label=name, stream=sys.stderr)

@@ -4,6 +4,11 @@
 simulated clock: the same cycle sequence as a real-time run, as fast as the
 CPU allows, with bit-identical program inputs from run to run.  Experiments,
 tests and tuning are built on it.
+
+A recorded run holds every signal of every cycle in memory, so it is bounded:
+at most :data:`MAX_RECORDED_CYCLES` cycles (``duration / scan.period``; 1000 s
+at a 1 ms scan).  :func:`check_duration` refuses a longer one before it
+starts, as one line.
 """
 
 from __future__ import annotations
@@ -15,10 +20,31 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rtctl.control.program import Program
+from rtctl.errors import ConfigError
 from rtctl.profile.schema import Disturbance, Profile
 from rtctl.scan.lifecycle import State
 from rtctl.scan.runtime import build_executor, build_program
 from rtctl.transports.sim import LinkImpairment, SimTransport
+
+
+#: the most cycles one recorded run holds (each cycle: time, inputs, outputs, applied, states, trace, compute
+#: time, 8 bytes each, recorded and then copied once into the result)
+MAX_RECORDED_CYCLES = 1_000_000
+
+
+def duration_bound(profile: Profile) -> tuple[float, str]:
+    """(the longest recordable duration of ``profile``'s runs in s, what a refusal says is expected)."""
+    period = profile.scan.period
+    longest = MAX_RECORDED_CYCLES * period
+    return longest, (f"at most {longest:g} s (a recorded run holds {MAX_RECORDED_CYCLES} cycles of the "
+                     f"{period * 1e3:g} ms scan)")
+
+
+def check_duration(profile: Profile, duration: float, where: str) -> None:
+    """Refuse a recorded run longer than :func:`duration_bound`: one ConfigError line starting with ``where``."""
+    longest, expected = duration_bound(profile)
+    if duration > longest:
+        raise ConfigError(f"{where}: expected {expected}, found {duration:.10g} s")
 
 
 @dataclass
@@ -117,7 +143,11 @@ def simulate(profile: Profile, controller: str | None = None, duration: float = 
         Latency, jitter and lost samples of the simulated link (none: ideal).
     housekeepers
         More housekeepers for the executor (after the recorder).
+
+    Raises ConfigError for a recorded run longer than :func:`duration_bound`.
     """
+    if record:
+        check_duration(profile, duration, "duration")
     transport = SimTransport(profile, initial=initial, disturbances=tuple(disturbances or ()), seed=seed,
                              link=link)
     program = program or build_program(profile, controller)
