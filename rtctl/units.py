@@ -32,6 +32,7 @@ UNITS: dict[str, dict[str, float]] = {
     "kg/s": {"kg/s": 1.0},
     "N*m*s/rad": {"N*m*s/rad": 1.0, "Nms/rad": 1.0},
     "baud": {"baud": 1.0, "bit/s": 1.0, "kbit/s": 1e3, "Mbit/s": 1e6},
+    "B": {"B": 1.0, "kB": 1e3, "MB": 1e6, "GB": 1e9, "KiB": 2.0 ** 10, "MiB": 2.0 ** 20, "GiB": 2.0 ** 30},
     "1": {"": 1.0, "%": 1e-2},
 }
 

@@ -9,10 +9,10 @@ address).  ``Engine(inline=True)`` runs the same functions one after the other
 in this process (the baseline of the benchmark, and what library calls get
 when no engine is in use).
 
-Work is handed over as a function and a list of picklable items;
-:meth:`Engine.completed` yields ``(index, ok, value)`` as items finish
-(``value`` is the result, or the exception it raised), :meth:`Engine.map` returns
-the results in order.  A worker that dies has its items rerun on another
+Work is handed over as a function and an iterable of picklable items (read
+as it is needed, a few per worker thread ahead); :meth:`Engine.completed`
+yields ``(index, ok, value)`` as items finish (``value`` is the result, or the
+exception it raised), :meth:`Engine.map` returns the results in order.  A worker that dies has its items rerun on another
 worker by the scheduler (the nanny restarts it); an item that keeps killing
 workers comes back as failed.  :func:`run_trials` is what experiments call:
 it uses the engine a command put in place with :func:`using`, else runs inline.
@@ -21,16 +21,20 @@ it uses the engine a command put in place with :func:`using`, else runs inline.
 from __future__ import annotations
 
 import contextlib
+import itertools
 import logging
 import os
 import signal
 import uuid
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any
 
 from rtctl.errors import ConfigError
 
 _current: Engine | None = None
+#: items handed to the cluster per worker thread at a time (one running, the others queued behind it)
+IN_FLIGHT = 4
+_END = object()
 
 
 class Engine:
@@ -112,6 +116,12 @@ class Engine:
         self.start()
         return max(1, sum(self.client.nthreads().values()))
 
+    @property
+    def local_workers(self) -> int:
+        """Worker processes of this engine on this machine; 1 inline, and 1 on a scheduler's cluster (the most one
+        of its workers, elsewhere, holds at a time)."""
+        return 1 if self.inline or self.scheduler else self.workers
+
     def describe(self) -> str:
         if self.inline:
             return "inline (this process)"
@@ -139,16 +149,24 @@ class Engine:
         self.client.register_plugin(UserModules(files))
 
     # -- work ----------------------------------------------------------------------------------
-    def completed(self, function: Callable[[Any], Any], items: Sequence[Any],
-                  keys: Sequence[str] | None = None) -> Iterator[tuple[int, bool, Any]]:
+    def completed(self, function: Callable[[Any], Any], items: Iterable[Any],
+                  key: Callable[[Any], str] | None = None) -> Iterator[tuple[int, bool, Any]]:
         """Run ``function(item)`` for each item; yield ``(index, ok, result or exception)`` as each finishes.
 
-        ``keys`` name the tasks on the cluster (unique per item; default random).
+        ``items`` is read as it is needed: at most :data:`IN_FLIGHT` items per
+        worker thread are on the cluster at a time, so a long (lazy) stream
+        is never held whole and its first results come back at once.
+        ``key(item)`` names an item's task on the cluster (unique per item;
+        default a counter).
         """
-        if items and not self.inline:
-            self.start()  # a lazy engine without Dask turns inline here
-        if self.inline or not items:
-            for i, item in enumerate(items):
+        stream = iter(items)
+        first = next(stream, _END)
+        if first is _END:
+            return
+        stream = itertools.chain((first,), stream)
+        self.start()  # a lazy engine without Dask turns inline here
+        if self.inline:
+            for i, item in enumerate(stream):
                 try:
                     value = function(item)
                 except Exception as exc:
@@ -159,21 +177,34 @@ class Engine:
         from distributed import as_completed
 
         tag = uuid.uuid4().hex[:8]
-        names = [f"{k}-{tag}" for k in keys] if keys else [f"rtctl-{tag}-{i}" for i in range(len(items))]
-        futures = self.client.map(function, list(items), key=names, pure=False)
-        index = {f.key: i for i, f in enumerate(futures)}
+        numbered = enumerate(stream)
+        pending: dict[str, tuple[int, Any]] = {}
+        # this client's loop: as_completed otherwise waits on the default client's (the newest one in the
+        # process), and with two clients open results then arrive only when that other loop wakes (s late)
+        finished = as_completed(loop=self.client.loop)
+
+        def submit() -> None:
+            """Hand the next item, if there is one, to the cluster."""
+            entry = next(numbered, None)
+            if entry is not None:
+                i, item = entry
+                future = self.client.submit(function, item, key=f"{key(item)}-{tag}" if key else f"rtctl-{tag}-{i}",
+                                            pure=False)
+                pending[future.key] = (i, future)
+                finished.add(future)
+
         try:
-            # this client's loop: as_completed otherwise waits on the default client's (the newest one in the
-            # process), and with two clients open results then arrive only when that other loop wakes (s late)
-            for future in as_completed(futures, loop=self.client.loop):
-                i = index[future.key]
-                if future.status == "finished":
-                    yield i, True, future.result()
-                else:
-                    yield i, False, future.exception()
+            for _ in range(IN_FLIGHT * self.parallelism):
+                submit()
+            for future in finished:
+                i, _ = pending.pop(future.key)
+                ok = future.status == "finished"
+                value = future.result() if ok else future.exception()
                 future.release()
+                submit()
+                yield i, ok, value
         finally:
-            self.client.cancel([f for f in futures if not f.done()])
+            self.client.cancel([f for _, f in pending.values()])
 
     def map(self, function: Callable[[Any], Any], items: Sequence[Any]) -> list[Any]:
         """``[function(item) for item in items]`` on the engine; raises on the first failure."""

@@ -9,8 +9,9 @@ are written before the KeyboardInterrupt goes on.
 
 from __future__ import annotations
 
+import itertools
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 
 from rtctl.campaign import metrics
@@ -47,23 +48,38 @@ def failed_row(trial: Trial, reason: str) -> dict:
             "reason": reason}
 
 
-def run_campaign(campaign: Campaign, trials: list[Trial], output: str, engine: Engine,
+def run_campaign(campaign: Campaign, trials: Sequence[Trial], output: str, engine: Engine,
                  progress: Callable[[int, int, int], None] | None = None) -> Outcome:
-    """Run the trials not yet in ``output``; ``progress(done, total, failed)`` after each one."""
+    """Run the trials not yet in ``output``; ``progress(done, total, failed)`` after each one.
+
+    The trials are read as the engine takes them (a lazy :class:`~rtctl.campaign.trials.Trials`
+    stays lazy) and each row is handed to the results as it comes back; ``done``
+    counts the trials found in ``output`` as they are passed, and the ones run.
+    """
     done = finished_ids(output)
-    todo = [t for t in trials if t.id not in done]
-    outcome = Outcome(total=len(trials), skipped=len(trials) - len(todo))
+    outcome = Outcome(total=len(trials), skipped=0)
+    flying: dict[int, Trial] = {}      # the engine's index of a trial handed to it -> the trial, until it returns
+    handed = itertools.count()
+
+    def todo() -> Iterator[Trial]:
+        for trial in trials:
+            if trial.id in done:
+                outcome.skipped += 1
+            else:
+                flying[next(handed)] = trial
+                yield trial
+
     writer = ResultsWriter(output, row_schema(campaign))
-    if todo:
-        engine.ship(user_files(campaign.profile))   # the profile's own modules, for workers on other machines
+    engine.ship(user_files(campaign.profile))   # the profile's own modules, for workers on other machines
     try:
-        for i, ok, value in engine.completed(run_trial, todo, keys=[f"trial-{t.id}" for t in todo]):
-            row = value if ok else failed_row(todo[i], reason(value))
+        for i, ok, value in engine.completed(run_trial, todo(), key=lambda t: f"trial-{t.id}"):
+            trial = flying.pop(i)
+            row = value if ok else failed_row(trial, reason(value))
             writer.add(row)
             outcome.ran += 1
             outcome.failed += row["status"] == "failed"
             if progress:
-                progress(outcome.ran, len(todo), outcome.failed)
+                progress(outcome.skipped + outcome.ran, outcome.total, outcome.failed)
     finally:
         writer.close()
     return outcome

@@ -98,6 +98,11 @@ class CampaignSpec:
     controllers: tuple[str, ...] = option((DEFAULT_CONTROLLER,), doc="controllers to compare; 'default' = the profile's")
     duration: float = quantity("s", 10.0, minimum=0.0, exclusive_minimum=True, doc="simulated time per trial")
     trials: int = number(10, minimum=1, doc="random draws per grid point and controller")
+    max_trials: int = number(100_000, minimum=1, doc="the most trials (draws x grid points x controllers) it may "
+                                                     "have; more is refused before any is built")
+    max_memory: float | None = quantity("B", None, minimum=0.0, exclusive_minimum=True,
+                                        doc="the most memory its estimate may reach, bytes ('2 GiB'); default half "
+                                            "of this machine's (see rtctl.campaign.size)")
     seed: int = number(0, minimum=0, doc="seed of the campaign's stream of draws")
     time_limit: float = quantity("s", 300.0, minimum=0.0, exclusive_minimum=True,
                                  doc="wall time after which a trial is stopped and recorded as failed")

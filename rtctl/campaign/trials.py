@@ -7,7 +7,9 @@ the trial's simulation seed (sensor noise, link jitter and losses), then one
 number per random sweep in the spec's order.  Every controller and every grid
 point uses the same draws (common random numbers), so controllers are compared
 on identical conditions.  The trials are ordered draw by draw, so a campaign cut
-short has covered every controller and grid point about equally.
+short has covered every controller and grid point about equally.  The
+stream is built lazily (:class:`Trials`): a campaign of 100 000 trials holds
+one at a time, and its first trial starts at once.
 
 A trial's ``id`` is a hash of what decides its result: the profile file's
 text, the spec's fixed settings, the controller, the parameter values and the
@@ -20,12 +22,15 @@ import dataclasses
 import hashlib
 import itertools
 import json
+import math
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
 
 from rtctl.campaign.spec import Balance, Campaign
+from rtctl.errors import ConfigError
 from rtctl.profile.schema import Disturbance, Profile
 
 SEED_RANGE = 2 ** 31
@@ -119,37 +124,85 @@ def parameter_columns(campaign: Campaign) -> list[str]:
     return names
 
 
-def expand(campaign: Campaign, trials: int | None = None) -> list[Trial]:
-    """Every trial of ``campaign`` (``trials`` overrides the spec's draws per grid point), in run order."""
-    setup = setup_of(campaign)
-    count = campaign.spec.trials if trials is None else trials
-    grids = [s for s in campaign.sweeps if s.draw.kind == "grid"]
-    randoms = [s for s in campaign.sweeps if s.draw.kind in ("uniform", "normal")]
-    fixed = [s for s in campaign.sweeps if s.draw.kind == "value"]
-    out: list[Trial] = []
-    for d in range(count):
-        rng = np.random.default_rng([campaign.spec.seed, d])
+class Trials(Sequence[Trial]):
+    """Every trial of a campaign in run order, each built when it is asked for (none is kept).
+
+    ``draws`` random draws x the grid points x the controllers; trial ``i`` is
+    draw ``i // (points x controllers)``.  Raises ConfigError, before any trial
+    is built, for more than the spec's ``max_trials``.
+    """
+
+    def __init__(self, campaign: Campaign, draws: int) -> None:
+        self.campaign = campaign
+        self.draws = draws
+        self.grids = [s for s in campaign.sweeps if s.draw.kind == "grid"]
+        self.randoms = [s for s in campaign.sweeps if s.draw.kind in ("uniform", "normal")]
+        self.fixed = [s for s in campaign.sweeps if s.draw.kind == "value"]
+        self.points = math.prod(len(s.draw.grid) for s in self.grids)
+        self.per_draw = self.points * len(campaign.controllers)
+        total, limit = draws * self.per_draw, campaign.spec.max_trials
+        if total > limit:
+            raise ConfigError(f"{campaign.path}: expected at most {limit} trials (max_trials, --max-trials), found "
+                              f"{total} ({draws} draws x {self.points} grid points x {len(campaign.controllers)} "
+                              "controllers)")
+        self.setup = setup_of(campaign)
+
+    def __len__(self) -> int:
+        return self.draws * self.per_draw
+
+    def __getitem__(self, index: int | slice) -> Trial | list[Trial]:
+        if isinstance(index, slice):
+            return [self[i] for i in range(*index.indices(len(self)))]
+        if not -len(self) <= index < len(self):
+            raise IndexError(index)
+        index %= len(self)
+        draw, rest = divmod(index, self.per_draw)
+        point, controller = divmod(rest, len(self.campaign.controllers))
+        cell = []
+        for sweep in reversed(self.grids):        # itertools.product order: the last grid varies fastest
+            point, k = divmod(point, len(sweep.draw.grid))
+            cell.append(sweep.draw.grid[k])
+        return self._trial(index, draw, self._drawn(draw), tuple(reversed(cell)), self.campaign.controllers[controller])
+
+    def __iter__(self) -> Iterator[Trial]:
+        index = 0
+        for d in range(self.draws):
+            drawn = self._drawn(d)
+            for cell in itertools.product(*(s.draw.grid for s in self.grids)):
+                for controller in self.campaign.controllers:
+                    yield self._trial(index, d, drawn, cell, controller)
+                    index += 1
+
+    def _drawn(self, d: int) -> tuple[int, dict[str, float]]:
+        """Draw ``d``'s simulation seed and random sweep values."""
+        rng = np.random.default_rng([self.campaign.spec.seed, d])
         seed = int(rng.integers(SEED_RANGE))
         drawn = {}
-        for sweep in randoms:
+        for sweep in self.randoms:
             if sweep.draw.kind == "uniform":
                 drawn[sweep.target] = float(rng.uniform(*sweep.draw.uniform))
             else:
                 drawn[sweep.target] = float(rng.normal(*sweep.draw.normal))
-        for cell in itertools.product(*(s.draw.grid for s in grids)):
-            numbers = {**drawn, **{s.target: s.draw.value for s in fixed},
-                       **{s.target: float(v) for s, v in zip(grids, cell)}}
-            for controller in campaign.controllers:
-                values, applied = [], {}
-                for sweep in campaign.sweeps:
-                    number = numbers[sweep.target]
-                    for target, exponent in sweep.scales:
-                        if sweep.draw.relative:
-                            base = applied.get(target, nominal(setup, controller, target))
-                            applied[target] = float(base * number ** exponent)
-                        else:
-                            applied[target] = float(number)
-                    values.append((sweep.target, applied[sweep.target] if sweep.scales == ((sweep.target, 1.0),)
-                                   else float(number)))
-                out.append(Trial(len(out), d, controller, tuple(values), tuple(applied.items()), seed, setup))
-    return out
+        return seed, drawn
+
+    def _trial(self, index: int, d: int, drawn: tuple[int, dict[str, float]], cell: tuple, controller: str) -> Trial:
+        seed, numbers = drawn
+        numbers = {**numbers, **{s.target: s.draw.value for s in self.fixed},
+                   **{s.target: float(v) for s, v in zip(self.grids, cell)}}
+        values, applied = [], {}
+        for sweep in self.campaign.sweeps:
+            number = numbers[sweep.target]
+            for target, exponent in sweep.scales:
+                if sweep.draw.relative:
+                    base = applied.get(target, nominal(self.setup, controller, target))
+                    applied[target] = float(base * number ** exponent)
+                else:
+                    applied[target] = float(number)
+            values.append((sweep.target, applied[sweep.target] if sweep.scales == ((sweep.target, 1.0),)
+                           else float(number)))
+        return Trial(index, d, controller, tuple(values), tuple(applied.items()), seed, self.setup)
+
+
+def expand(campaign: Campaign, trials: int | None = None) -> Trials:
+    """Every trial of ``campaign`` (``trials`` overrides the spec's draws per grid point), in run order, built lazily."""
+    return Trials(campaign, campaign.spec.trials if trials is None else trials)

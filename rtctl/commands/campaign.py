@@ -37,6 +37,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "(default: beside the results)")
     parser.add_argument("--no-figures", action="store_true", help="do not draw figures")
     parser.add_argument("--worst", type=int, default=3, help="worst cases listed per controller")
+    parser.add_argument("--max-trials", type=int, help="the most trials it may have (over the spec's max_trials, "
+                        "default 100000)")
+    parser.add_argument("--max-memory", metavar="SIZE", help="the most memory its estimate may reach, e.g. '4 GiB' "
+                        "(over the spec's max_memory; default half of this machine's)")
 
 
 def main(args: argparse.Namespace) -> int:
@@ -44,12 +48,14 @@ def main(args: argparse.Namespace) -> int:
     from rtctl.campaign.engine import Engine
     from rtctl.campaign.execute import default_output, run_campaign
     from rtctl.campaign.results import read_results
+    from rtctl.campaign.size import check_memory
     from rtctl.campaign.spec import load_campaign
     from rtctl.campaign.trials import expand
     from rtctl.log.progress import Progress
 
     overrides = {key: value for key, value in (("controllers", args.controller), ("duration", args.duration),
-                                               ("seed", args.seed), ("time_limit", args.time_limit))
+                                               ("seed", args.seed), ("time_limit", args.time_limit),
+                                               ("max_trials", args.max_trials), ("max_memory", args.max_memory))
                  if value is not None}
     if args.trials is not None and args.trials < 1:
         raise ConfigError(f"--trials: expected >= 1, found {args.trials}")
@@ -57,6 +63,7 @@ def main(args: argparse.Namespace) -> int:
     trials = expand(campaign, args.trials)
     output = args.output or default_output(campaign)
     engine = Engine(scheduler=args.scheduler, workers=args.workers, inline=args.inline)
+    check_memory(campaign, len(trials), engine.local_workers)
     bar = Progress(label=campaign.spec.name, stream=sys.stderr)
 
     def progress(done: int, total: int, failed: int) -> None:
