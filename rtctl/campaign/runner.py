@@ -8,9 +8,9 @@ coefficients) is paid once per worker, not per trial.  The program is designed
 on the profile's nominal plant; the trial's plant carries the drawn parameter
 errors, as a controller designed on a datasheet meets the real machine.
 
-Each trial's run is freed before the next starts (a garbage collection: its
-executor is in reference cycles), so a worker holds one trial's recorded run
-at a time.
+Each trial's run is freed when it ends (its housekeepers, the recorder and
+the time limit, let go of its executor, so no reference cycle waits for the
+garbage collector), so a worker holds one trial's recorded run at a time.
 
 A trial never raises: an error (a drawn value out of a parameter's range, a
 controller that cannot be designed, a bug) or its wall-time limit ends it as a
@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import gc
 import os
 import socket
 import time
@@ -165,8 +164,4 @@ def run_trial(trial: Trial) -> dict[str, Any]:
     except Exception as exc:  # a trial never stops the campaign: its error is its result
         row.update(status="failed", reason=f"{type(exc).__name__}: {exc}".splitlines()[0])
     row["wall_s"] = time.perf_counter() - started
-    # the run's executor sits in reference cycles (its housekeepers hold it) with its ~10 MB of histograms; few
-    # Python objects are made per trial, so the collector's own schedule let a worker grow by that much per
-    # trial (3.8 GB in 60 s inline): free it now (15-30 ms)
-    gc.collect()
     return row

@@ -24,6 +24,7 @@ from rtctl.log.progress import Progress
 from rtctl.machine import TuneOptions, TuningOutcome
 from rtctl.plugins import require_machine
 from rtctl.profile.loader import load_profile
+from rtctl.scan.session import check_duration
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -57,6 +58,7 @@ def main(args: argparse.Namespace) -> int:
 
     profile = load_profile(args.profile)
     profile.controller_config(args.controller)
+    check_duration(profile, args.duration, "--duration")
     if args.max_trials < 1 or (args.workers is not None and args.workers < 1):
         raise ConfigError("--max-trials and --workers: expected >= 1")
     if args.reference and not args.search:

@@ -98,7 +98,10 @@ class Recorder:
         self.compute.append(self.executor.last_program_ns * 1e-9)
 
     def stop(self) -> None:
-        pass
+        # the executor holds this recorder: without this the two are a reference cycle, and a finished run's
+        # executor (~10 MB of timing histograms) waits for the garbage collector, which with the few Python
+        # objects a run makes came late: a campaign worker grew by that much per trial
+        self.executor = None
 
     def columns(self, data: array, names: Sequence[str]) -> dict[str, np.ndarray]:
         matrix = np.frombuffer(data, dtype=float).reshape(len(self.t), len(names)) if names else None

@@ -40,3 +40,10 @@ def test_campaign_duration_past_the_bound_is_one_line_at_its_key(small_bound, tm
     assert outcome.code == 2 and outcome.crash is None and outcome.err.count("\n") == 1
     assert f"{spec}:4: duration: expected at most 0.1 s (a recorded run holds 100 cycles" in outcome.err
     assert "found <1000000000 s>" in outcome.err and not (tmp_path / "r.parquet").exists()
+
+
+def test_tune_duration_past_the_bound_is_one_line_before_any_trial(small_bound):
+    outcome = fuzzing.call(["tune", "--profile", "quanser-rip", "--controller", "lqr", "--duration", "0.2", "--inline"])
+    assert outcome.code == 2 and outcome.out == "" and outcome.crash is None
+    assert outcome.err == ("rtctl tune: error: --duration: expected at most 0.1 s (a recorded run holds 100 cycles "
+                           "of the 1 ms scan), found 0.2 s\n")
