@@ -8,6 +8,10 @@ coefficients) is paid once per worker, not per trial.  The program is designed
 on the profile's nominal plant; the trial's plant carries the drawn parameter
 errors, as a controller designed on a datasheet meets the real machine.
 
+Each trial's run is freed when it ends (its housekeepers, the recorder and
+the time limit, let go of its executor, so no reference cycle waits for the
+garbage collector), so a worker holds one trial's recorded run at a time.
+
 A trial never raises: an error (a drawn value out of a parameter's range, a
 controller that cannot be designed, a bug) or its wall-time limit ends it as a
 failed row with the reason.
@@ -53,7 +57,7 @@ class TimeLimit:
             self.executor.request_stop("time limit")
 
     def stop(self) -> None:
-        pass
+        self.executor = None    # the run is over: hold its executor no longer (run_trial frees it)
 
 
 def prepared(trial: Trial):

@@ -51,7 +51,8 @@ from rtctl.errors import ConfigError
 from rtctl.profile.fields import number, option, quantity
 from rtctl.profile.loader import _Converter, find_profile, load_profile
 from rtctl.profile.yaml_source import read_yaml
-from rtctl.profile.schema import Disturbance, Profile
+from rtctl.profile.schema import MAX_DISTURBANCES, Disturbance, Profile
+from rtctl.scan.session import duration_bound
 
 DEFAULT_CONTROLLER = "default"
 LINK_FIELDS = {"latency": ("s", 0.0, None), "jitter": ("s", 0.0, None), "drop": ("1", 0.0, 1.0)}
@@ -97,12 +98,18 @@ class CampaignSpec:
     controllers: tuple[str, ...] = option((DEFAULT_CONTROLLER,), doc="controllers to compare; 'default' = the profile's")
     duration: float = quantity("s", 10.0, minimum=0.0, exclusive_minimum=True, doc="simulated time per trial")
     trials: int = number(10, minimum=1, doc="random draws per grid point and controller")
+    max_trials: int = number(100_000, minimum=1, doc="the most trials (draws x grid points x controllers) it may "
+                                                     "have; more is refused before any is built")
+    max_memory: float | None = quantity("B", None, minimum=0.0, exclusive_minimum=True,
+                                        doc="the most memory its estimate may reach, bytes ('2 GiB'); default half "
+                                            "of this machine's (see rtctl.campaign.size)")
     seed: int = number(0, minimum=0, doc="seed of the campaign's stream of draws")
     time_limit: float = quantity("s", 300.0, minimum=0.0, exclusive_minimum=True,
                                  doc="wall time after which a trial is stopped and recorded as failed")
     experiment: str | None = option(None, doc="a scenario of the profile's machine (quanser-rip: '1'..'5')")
     initial: dict[str, float] = quantity("any", None, doc="fixed initial states over plant.initial")
-    disturbances: tuple[Disturbance, ...] = option((), doc="disturbances added to the profile's")
+    disturbances: tuple[Disturbance, ...] = option((), max_items=MAX_DISTURBANCES,
+                                                   doc="disturbances added to the profile's")
     references: dict[str, float] = quantity("any", None, doc="state or input channel -> reference (a setpoint) for "
                                                              "the RMS errors (states default to 0)")
     settle: dict[str, float] = quantity("any", None, doc="not a pendulum: state or input channel -> tolerance about "
@@ -195,6 +202,9 @@ def load_campaign(path: str, overrides: dict[str, Any] | None = None) -> Campaig
     for name, tolerance in (spec.settle or {}).items():
         if not tolerance > 0.0:
             raise converter.error(("settle", name), "a tolerance > 0", tolerance)
+    longest, expected = duration_bound(profile)
+    if spec.duration > longest:
+        raise converter.error(("duration",), expected, f"<{spec.duration:.10g} s>")
     if spec.experiment is not None:
         _check_experiment(profile, spec.experiment, converter)
     campaign = Campaign(spec, str(path), profile, profile_path.read_text(encoding="utf-8"), tuple(controllers), (),
