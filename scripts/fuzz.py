@@ -84,18 +84,11 @@ def fuzz_profiles(rng: random.Random, count: int, tmp: Path) -> Tally:
     return tally, started
 
 
-def fuzz_arguments(rng: random.Random, count: int, tmp: Path) -> Tally:
-    tally = Tally("arguments")
+def fuzz_command(kind: str, mutant, rng: random.Random, count: int, tmp: Path) -> Tally:
+    """``count`` command lines from ``mutant(rng, tmp)`` (``rtctl run`` or ``rtctl campaign`` mutants), run in process."""
+    tally = Tally(kind)
     for _ in range(count):
-        argv = fuzzing.run_arguments(rng, tmp)
-        tally.add(fuzzing.call(argv), "rtctl " + " ".join(argv))
-    return tally
-
-
-def fuzz_campaign(rng: random.Random, count: int, tmp: Path) -> Tally:
-    tally = Tally("campaign")
-    for _ in range(count):
-        argv = fuzzing.campaign_arguments(rng, tmp)
+        argv = mutant(rng, tmp)
         tally.add(fuzzing.call(argv), "rtctl " + " ".join(argv))
     return tally
 
@@ -182,8 +175,10 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory() as directory:
         tmp = Path(directory)
         profiles, runs = fuzz_profiles(rng, args.profiles, tmp)
-        tallies = [profiles, runs, fuzz_arguments(rng, args.args, tmp), fuzz_logs(rng, args.logs, tmp),
-                   fuzz_campaign(rng, args.campaign, tmp), fuzz_hil(rng, args.hil, tmp)]
+        tallies = [profiles, runs, fuzz_command("arguments", fuzzing.run_arguments, rng, args.args, tmp),
+                   fuzz_logs(rng, args.logs, tmp),
+                   fuzz_command("campaign", fuzzing.campaign_arguments, rng, args.campaign, tmp),
+                   fuzz_hil(rng, args.hil, tmp)]
         if args.web:
             tallies += fuzz_web(rng, args.web, tmp)
     for tally in tallies:
