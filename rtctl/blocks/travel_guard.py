@@ -66,7 +66,8 @@ class TravelGuard(Block):
     """
 
     __slots__ = ("name", "limit", "deceleration", "reaction_time", "speed_filter", "speed", "stop_position",
-                 "tripped", "trip_position", "trip_speed", "command", "stopped", "_last", "_ramp")
+                 "tripped", "trip_position", "trip_speed", "command", "stopped", "_last", "_ramp",
+                 "_reach", "_half_inverse")
 
     def __init__(self, limit: float, deceleration: float, *, reaction_time: float = 0.0,
                  speed_filter: float = 0.0, name: str = "") -> None:
@@ -76,6 +77,9 @@ class TravelGuard(Block):
         self.reaction_time = TIME.check(self.name, "reaction_time", reaction_time)
         self.speed_filter = TIME.check(self.name, "speed_filter", speed_filter)
         self._ramp = Ramp(self.deceleration, name=f"{self.name} braking ramp")
+        #: the stopping distance's two factors, s and s^2/m: v·reach + v·|v|·half_inverse
+        self._reach = self.reaction_time + self.speed_filter
+        self._half_inverse = 1.0 / (2.0 * self.deceleration)
         self.reset()
 
     def reset(self) -> None:
@@ -109,10 +113,11 @@ class TravelGuard(Block):
         if last == last and dt > 0.0:
             raw = (position - last) / dt
             lag = self.speed_filter
-            self.speed = raw if lag == 0.0 else self.speed + (raw - self.speed) * dt / (lag + dt)
-        v = self.speed
-        stop = position + v * (self.reaction_time + self.speed_filter) + v * abs(v) / (2.0 * self.deceleration)
-        self.stop_position = stop
+            v = raw if lag == 0.0 else self.speed + (raw - self.speed) * dt / (lag + dt)
+            self.speed = v
+        else:
+            v = self.speed
+        self.stop_position = stop = position + v * self._reach + v * abs(v) * self._half_inverse
         limit = self.limit
         if -limit < stop < limit and -limit < position < limit:
             return False
