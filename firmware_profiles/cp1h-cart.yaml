@@ -210,6 +210,7 @@ controllers:
   lqr-reference:
     kind: state-feedback
     summary: "reference for comparison: LQR state feedback on the signed pulse frequency (not a PLC program)"
+    unguarded_travel: [cart_position]   # no TravelGuard in it: only its fall_angle and the drive's end stops act
     params:
       positions: [cart_position, pendulum_angle]
       references: [0.0, 0.0]

@@ -57,6 +57,16 @@ class Program(abc.ABC):
         None when healthy, else the fault reason.
         """
 
+    def travel_axes(self) -> tuple[str, ...]:
+        """The position input channels of the profile's ``travel`` axes this program guards; default none.
+
+        A ``travel`` axis acts only through a program that guards it (a
+        :class:`~rtctl.blocks.travel_guard.TravelGuard` built from it), so
+        building a program that leaves an axis of its profile unguarded is
+        refused, unless that controller's ``unguarded_travel`` lists it.
+        """
+        return ()
+
     def parameters(self) -> dict[str, float]:
         """Parameters an operator may change online, by name, current values in SI."""
         return {}

@@ -7,7 +7,8 @@ empty; output limits in order; every ``safe`` value inside its channel's
 limits; reconnect back-off bounds in order; an overvoltage rule whose
 continuous limit is below its peak; HMI ranges in order, and a set
 point's range (``within``) inside the travel or balance limit it names;
-``travel`` axes on input channels in m; retained names
+``travel`` axes on input channels in m (and a controller's
+``unguarded_travel`` naming them); retained names
 once each; ``settle`` naming its channels.  Each failure is one
 line naming the key path (``error(keypath, expected, found)`` adds the file
 and line).
@@ -89,7 +90,7 @@ def check_profile(profile: Profile, error: ErrorFactory) -> None:
 
 
 def _check_travel(profile: Profile, error: ErrorFactory) -> None:
-    """``travel``: each axis's position an input channel in m, named once."""
+    """``travel``: each axis's position an input channel in m, named once; ``unguarded_travel`` names axes."""
     units = {c.name: c.unit for c in profile.io.inputs}
     seen: list[str] = []
     for i, axis in enumerate(profile.travel):
@@ -97,6 +98,11 @@ def _check_travel(profile: Profile, error: ErrorFactory) -> None:
             metres = ", ".join(name for name, unit in units.items() if unit == "m") or "none"
             raise error(("travel", i, "position"), f"an input channel in m, once ({metres})", axis.position)
         seen.append(axis.position)
+    for name, config in profile.controllers.items():
+        for i, channel in enumerate(config.unguarded_travel):
+            if channel not in seen:
+                raise error(("controllers", name, "unguarded_travel", i),
+                            f"the position of a travel axis ({', '.join(seen) or 'none'})", channel)
 
 
 def _check_within(profile: Profile, register, keypath: tuple, error: ErrorFactory) -> None:

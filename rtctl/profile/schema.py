@@ -139,6 +139,9 @@ class ControllerConfig:
     kind: str = option(doc="program: an rtctl.programs entry point, module:attribute or ./file.py:attribute")
     params: Any = option(doc="the kind's Params")
     summary: str = option("", doc="one line for listings")
+    unguarded_travel: tuple[str, ...] = option((), doc="position channels of the profile's travel axes this program "
+                                                   "runs without guarding (stated, never silent: building a program "
+                                                   "that leaves an axis unguarded is refused unless it is listed here)")
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -46,8 +46,26 @@ def build_program(profile: Profile, controller: str | None = None) -> Program:
     """Design and build the named controller (the profile's default when None)."""
     config = profile.controller_config(controller)
     name = controller or profile.controller
-    return plugins.build("program", config.kind, profile.path, config.params, profile,
-                         key=("controllers", name, "kind"))
+    program = plugins.build("program", config.kind, profile.path, config.params, profile,
+                            key=("controllers", name, "kind"))
+    check_travel_guarded(profile, name, program)
+    return program
+
+
+def check_travel_guarded(profile: Profile, name: str, program: Program) -> None:
+    """ConfigError when a ``travel`` axis of ``profile`` is neither guarded by ``program`` nor listed unguarded.
+
+    A travel axis acts only through a program's TravelGuard
+    (:meth:`Program.travel_axes`); controller ``name`` says ``unguarded_travel``
+    for an axis it runs without one.
+    """
+    config = profile.controllers[name]
+    guarded = set(program.travel_axes()) | set(config.unguarded_travel)
+    for i, axis in enumerate(profile.travel):
+        if axis.position not in guarded:
+            raise ConfigError(f"{profile.path}: controllers.{name} ({config.kind}) does not guard travel[{i}] "
+                              f"({axis.position}): its limit would not act; use a program whose travel_axes() "
+                              f"names it, or list it in controllers.{name}.unguarded_travel")
 
 
 def new_image(profile: Profile) -> ProcessImage:

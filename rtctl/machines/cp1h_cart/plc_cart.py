@@ -64,6 +64,7 @@ from rtctl.profile.schema import Profile
 from rtctl.blocks.pulse import CP1H_OUTPUT_LIMIT
 from rtctl.blocks.scl import LinearScale
 from rtctl.blocks.travel_guard import TRAVEL_GUARD, TravelGuard
+from rtctl.machines.cp1h_cart.travel_rung import travel_guard
 
 #: the two PID(190) blocks of the inverted region, as named in parameters and the HMI
 LOOPS = ("angle", "cart")
@@ -206,6 +207,9 @@ class PlcSwingBalance(BlockSet, Program):
         if self.guard is not None:
             self.guard.reset()
 
+    def travel_axes(self) -> tuple[str, ...]:
+        return () if self.guard is None else (self.params.position_input,)
+
     def bind(self, image: ProcessImage) -> None:
         (self.angle_index, self.position_index, self.end_stop_index, self.frequency_index,
          self.direction_index) = bind_channels(image, self.params)
@@ -327,28 +331,3 @@ def make(params: Params, profile: Profile) -> PlcSwingBalance:
     scale, valid = angle_block(params.angle_input, None, None, profile, kind="plc-flow")
     return PlcSwingBalance(params, scale, valid, travel_guard(params.position_input, profile))
 
-
-def travel_guard(position_input: str, profile: Profile) -> TravelGuard | None:
-    """The guard of the profile's ``travel`` axis on ``position_input`` (None without one), checked against the plant.
-
-    The axis must stop inside the plant's end stops (``travel_half_range``),
-    and its deceleration must be one the drive can do: at most the force
-    limit over the moving mass (cart + pendulum), when the plant has those.
-    """
-    index = next((i for i, a in enumerate(profile.travel) if a.position == position_input), None)
-    if index is None:
-        return None
-    axis = profile.travel[index]
-    plant = profile.plant.params if profile.plant is not None else None
-    rail = getattr(plant, "travel_half_range", None)
-    if rail is not None and not axis.limit < rail:
-        raise ConfigError(f"plc-flow: travel[{index}].limit {axis.limit * 1e3:g} mm ({position_input}) is not inside the "
-                          f"plant's end stops at ±{rail * 1e3:g} mm (travel_half_range)")
-    if all(hasattr(plant, key) for key in ("force_limit", "cart_mass", "pendulum_mass")):
-        most = plant.force_limit / (plant.cart_mass + plant.pendulum_mass)
-        if axis.deceleration > most:
-            raise ConfigError(f"plc-flow: travel[{index}].deceleration {axis.deceleration:g} m/s^2 ({position_input}) is more "
-                              f"than the drive can do: force_limit {plant.force_limit:g} N over "
-                              f"{plant.cart_mass + plant.pendulum_mass:g} kg = {most:.4g} m/s^2")
-    return TravelGuard(axis.limit, axis.deceleration, reaction_time=axis.reaction_time,
-                       speed_filter=axis.speed_filter, name=f"travel guard ({position_input})")

@@ -24,7 +24,13 @@ One scan, step by step as the ladder program does it:
 
 Faults (values, latched; pulses stopped at once): the checks of rung 1,
 :class:`~rtctl.machines.cp1h_cart.plc_inputs.InputRung` (angle word out of the sensor's
-range or frozen while pulses move, cart at the travel limit).  A PID(190)
+range or frozen while pulses move, cart at the travel limit).  Rung 1b, not
+in the seed, as the ``plc-flow``'s: when the profile has a ``travel`` axis on
+the cart position, its :class:`~rtctl.blocks.travel_guard.TravelGuard`
+(:func:`~rtctl.machines.cp1h_cart.travel_rung.travel_guard`): once the
+stopping point at the present speed reaches the limit, the pulses brake the
+cart to 0 at the axis's deceleration (frequency = speed / the drive's travel
+per pulse, from the plant), then the flow faults.  A PID(190)
 word out of range is refused when the program is built or changed online
 (ConfigError naming the field).
 
@@ -49,7 +55,9 @@ from rtctl.errors import ConfigError
 from rtctl.image import ProcessImage
 from rtctl.profile.fields import number, option, quantity
 from rtctl.profile.schema import Profile
-from rtctl.blocks.pulse import PulseScaling
+from rtctl.blocks.pulse import CP1H_OUTPUT_LIMIT, PulseScaling
+from rtctl.blocks.travel_guard import TRAVEL_GUARD, TravelGuard
+from rtctl.machines.cp1h_cart.travel_rung import travel_guard
 from rtctl.blocks.scl import LinearScale, require_binary
 
 
@@ -164,9 +172,17 @@ class PlcFlow(BlockSet, Program):
     trace_names = ("region", "pv", "mv", "pulse_frequency", "direction", "mv_above", "mv_below",
                    "sampling_error", "transitions")
 
-    def __init__(self, params: Params, angle_scale: LinearScale, angle_valid: tuple[float, float]) -> None:
+    def __init__(self, params: Params, angle_scale: LinearScale, angle_valid: tuple[float, float],
+                 guard: TravelGuard | None = None, metres_per_pulse: float | None = None) -> None:
         super().__init__()
         self.params = params
+        #: the braking-distance travel guard of the cart axis (the profile's ``travel``), or None;
+        #: its braking speed goes out at ``metres_per_pulse`` (m per pulse, the drive's gear)
+        self.guard = guard
+        if guard is not None and metres_per_pulse is None:
+            raise ConfigError(f"plc-flow-fig5: the travel guard on {params.position_input} needs the drive's "
+                              "travel per pulse (the plant's travel_per_rev / pulses_per_rev)")
+        self.metres_per_pulse = metres_per_pulse
         self.angle_scale = angle_scale
         self.input_rung = InputRung(params.angle_word_bits, angle_valid,
                                     math.inf if params.travel_limit is None else params.travel_limit,
@@ -205,6 +221,11 @@ class PlcFlow(BlockSet, Program):
         #: scan time spent in each region, s (PENDULUM, INVERTED)
         self.region_time = [0.0, 0.0]
         self.zoning.reset()
+        if self.guard is not None:
+            self.guard.reset()
+
+    def travel_axes(self) -> tuple[str, ...]:
+        return () if self.guard is None else (self.params.position_input,)
 
     def bind(self, image: ProcessImage) -> None:
         (self.angle_index, self.position_index, self.end_stop_index, self.frequency_index,
@@ -224,6 +245,13 @@ class PlcFlow(BlockSet, Program):
         fault = rung.check(image, self.frequency if self.direction == self.positive_bit else -self.frequency)
         if fault is not None:
             return self._stop(image, fault)
+        guard = self.guard
+        if guard is not None and guard.update(image.inputs[self.position_index], dt):
+            # rung 1b: the stopping point reached the travel limit: brake at the guard's deceleration, then stop
+            if guard.stopped:
+                return self._stop(image, TRAVEL_GUARD)
+            self._braking_output(image, guard.command)
+            return None
         angle = self.angle_scale.update(rung.word)
         region = self.zoning.update(angle, t)
         self.region_time[region] += dt
@@ -257,6 +285,19 @@ class PlcFlow(BlockSet, Program):
         trace[7] = 1.0 if active.sampling_error else 0.0
         trace[8] = self.zoning.transitions
         return None
+
+    def _braking_output(self, image: ProcessImage, speed: float) -> None:
+        """Rung 1b's pulses: the guard's braking speed (m/s, + toward +x) as frequency and direction."""
+        frequency = min(math.floor(abs(speed) / self.metres_per_pulse + 0.5),
+                        CP1H_OUTPUT_LIMIT[self.params.pulse_output])
+        direction = self.positive_bit if speed >= 0.0 else 1.0 - self.positive_bit
+        self.frequency = frequency
+        self.direction = direction
+        outputs = image.outputs
+        outputs[self.frequency_index] = frequency
+        outputs[self.direction_index] = direction
+        self.trace[3] = frequency
+        self.trace[4] = direction
 
     def _stop(self, image: ProcessImage, reason: str) -> str:
         self.fault = reason
@@ -322,9 +363,11 @@ def angle_block(angle_input: str, points, valid_words, profile: Profile,
 
 
 def make(params: Params, profile: Profile) -> PlcFlow:
-    """Build the program: scaling blocks, both PID(190) blocks (words checked), pulse maps."""
+    """Build the program: scaling blocks, both PID(190) blocks (words checked), pulse maps, the travel guard."""
     angle_scale, valid = angle_block(params.angle_input, params.angle_points, params.angle_valid, profile)
-    return PlcFlow(params, angle_scale, valid)
+    guard = travel_guard(params.position_input, profile, kind="plc-flow-fig5")
+    metres = loop_scaling(params, profile).metres_per_pulse if profile.plant is not None else None
+    return PlcFlow(params, angle_scale, valid, guard, metres)
 
 
 def with_region_gains(params: Params, region: str, **changes) -> Params:
