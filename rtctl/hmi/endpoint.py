@@ -13,7 +13,9 @@ The process talks to :class:`rtctl.hmi.server.HmiServer` over one pipe:
 ``("write", id, changes, client)`` (endpoint -> runtime)
     a checked holding-register write, as ``(parameter, SI value)`` pairs;
 ``("done", id, refusal)`` (runtime -> endpoint)
-    ``None`` when the scan applied it, else ``(Modbus exception code, reason)``;
+    ``None`` when the scan applied it, :data:`RAMPED` when it ramps to it (the
+    words then read the present value, not the target), else ``(Modbus
+    exception code, reason)``;
 ``("refusals", {code: n}, connections_refused)`` (endpoint -> runtime)
     the running totals of the requests this process refused (every one
     counted), at most every :data:`TOTALS_INTERVAL` and once more at stop;
@@ -59,6 +61,9 @@ from rtctl.profile.schema import HmiConfig
 from rtctl.scan.child_process import child_setup
 from rtctl.transports.modbus import exception_text
 
+#: the runtime's answer to a write it applied as a ramp (``on_large_step: ramp``): the holding words keep the
+#: scan's present value, refreshed as it ramps, not the written target
+RAMPED = (0, "ramped")
 #: writes waiting for the scan at once; more are answered DEVICE_BUSY
 MAX_PENDING_WRITES = 4
 #: shortest time between two writes forwarded to the runtime, s (a write flood costs the runtime
@@ -249,6 +254,8 @@ class Endpoint:
                 self.refuse(_client.get(), ExcCodes.DEVICE_FAILURE, f"write at {address}: the runtime did not "
                             f"answer within {self.config.write_timeout + 1.0:g} s", function_code)
                 return ExcCodes.DEVICE_FAILURE
+        if refusal == RAMPED:
+            return None
         if refusal is not None:
             return ExcCodes(refusal[0])
         words = self.words["holding"]

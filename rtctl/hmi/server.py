@@ -23,7 +23,9 @@ Security defaults: bound to 127.0.0.1 unless ``hmi.bind`` says otherwise,
 ``writable`` registers accept writes.
 
 Audit: every applied change and every refused request is one line on stderr
-(``rtctl hmi: applied CLIENT at cycle N (t S s): NAME OLD -> NEW`` /
+(``rtctl hmi: applied CLIENT at cycle N (t S s): NAME OLD -> NEW``, with
+``; REGISTER: ramping from OLD to NEW UNIT at R UNIT/s`` when the register's
+``on_large_step: ramp`` ramps it /
 ``rtctl hmi: refused CLIENT at cycle N: FC.. exception C (name): reason``;
 under systemd that is the service's journal), and every refusal is counted:
 :meth:`HmiServer.figures` (printed at the end of ``rtctl run``, and in its
@@ -47,7 +49,7 @@ from dataclasses import dataclass
 from types import SimpleNamespace
 
 from rtctl.errors import ConfigError
-from rtctl.hmi.endpoint import allowed_networks
+from rtctl.hmi.endpoint import RAMPED, allowed_networks
 from rtctl.hmi.register_map import DEVICE_FAILURE, ILLEGAL_VALUE, RegisterMap, served_registers
 from rtctl.profile.schema import HmiConfig
 from rtctl.scan.child_process import ChildProcess
@@ -314,7 +316,7 @@ class HmiServer:
             _, self._refused_there, self._connections_refused = message
 
     def _apply(self, changes: tuple[tuple[str, float], ...], client: str) -> tuple[int, str] | None:
-        """Post one group of changes and wait for the scan's verdict; None when applied."""
+        """Post one group of changes and wait for the scan's verdict; None when applied, RAMPED when ramped."""
         executor = self._executor
         if executor.state is not State.ACTIVE:
             return self._refused(client, DEVICE_FAILURE, f"runtime is {executor.state.value}; nothing changed")
@@ -329,9 +331,10 @@ class HmiServer:
         change = Change(time.time(), executor.t, request.cycle, client, tuple(changes), before)
         self.changes.append(change)
         self._say(f"applied {client} at cycle {request.cycle} (t {executor.t:.6f} s): "
-                  + ", ".join(f"{name} {old:g} -> {new:g}" for (name, new), old in zip(changes, before)))
+                  + ", ".join(f"{name} {old:g} -> {new:g}" for (name, new), old in zip(changes, before))
+                  + "".join(f"; {ramp}" for ramp in request.ramping))
         executor.mailbox.report(request)  # the retain file is written before the client is answered
-        return None
+        return RAMPED if request.ramping else None
 
     def _refused(self, client: str, code: int, reason: str) -> tuple[int, str]:
         self.refusals.append(Refusal(time.time(), client, code, reason))

@@ -5,7 +5,8 @@ has: channel signals and initial states its built plant has (when it has one);
 at least one input and one output channel; scaling ranges that are not
 empty; output limits in order; every ``safe`` value inside its channel's
 limits; reconnect back-off bounds in order; an overvoltage rule whose
-continuous limit is below its peak; HMI ranges in order, and a set
+continuous limit is below its peak; HMI ranges in order, a ramped
+register (``on_large_step: ramp``) with the ``max_step`` that is its rate, and a set
 point's range (``within``) inside the travel or balance limit it names;
 ``travel`` axes on input channels in m (and a controller's
 ``unguarded_travel`` naming them); retained names
@@ -83,6 +84,9 @@ def check_profile(profile: Profile, error: ErrorFactory) -> None:
             if register.minimum is not None and register.maximum is not None and register.minimum > register.maximum:
                 raise error(("hmi", "registers", i, "maximum"), f"a value >= minimum ({register.minimum:g})",
                             register.maximum)
+            if register.on_large_step == "ramp" and register.max_step is None:
+                raise error(("hmi", "registers", i, "on_large_step"), "refuse, or a max_step (the ramp's rate per "
+                            "second) beside ramp", register.on_large_step)
             if register.within is not None:
                 _check_within(profile, register, ("hmi", "registers", i), error)
     if profile.retain is not None:

@@ -170,7 +170,10 @@ class HmiRegister:
     group: str | None = option(None, doc="registers of one group must be written in one request and apply together")
     controllers: tuple[str, ...] = option((), doc="served only while one of these controllers runs; empty = always")
     max_step: float | None = quantity("@unit", None, minimum=0.0, exclusive_minimum=True,
-                                      doc="writes changing the present value by more than this are refused")
+                                      doc="writes changing the present value by more than this are refused "
+                                          "(or ramped: on_large_step)")
+    on_large_step: Literal["refuse", "ramp"] = option("refuse", doc="a write further than max_step from the present "
+                                                      "value: refuse it, or ramp the value to it at max_step per second")
     within: str | None = option(None, doc="the machine limit a set point's minimum..maximum must lie inside: "
                                           "travel:CHANNEL (a travel axis's limit) or balance (upright ± region)")
 

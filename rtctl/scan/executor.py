@@ -274,7 +274,7 @@ class Executor:
             for keeper in keepers:
                 keeper.on_cycle(self.cycle, t, image, program)
             if self.mailbox.pending():
-                self.mailbox.drain(self.cycle, program.set_parameter, program.parameters)
+                self.mailbox.drain(self.cycle, program.set_parameter, program.parameters, dt)
             self.cycle += 1
 
             end = clock.now_ns()

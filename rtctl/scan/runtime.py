@@ -98,13 +98,16 @@ def build_executor(profile: Profile, program: Program, transport: Transport, *, 
 
 
 def max_steps(profile: Profile) -> dict[str, MaxStep]:
-    """The ``max_step`` of each ``param:`` target of the HMI map (the smallest, when several registers name one)."""
+    """The ``max_step`` of each ``param:`` target of the HMI map (the smallest, when several registers name one).
+
+    With the register's ``on_large_step: ramp`` a larger write is ramped at max_step per second, not refused.
+    """
     steps: dict[str, MaxStep] = {}
     for register in profile.hmi.registers if profile.hmi else ():
         kind, _, name = register.source.partition(":")
         if kind == "param" and register.max_step is not None and (
                 name not in steps or register.max_step < steps[name][0]):
-            steps[name] = (register.max_step, register.name, register.unit)
+            steps[name] = (register.max_step, register.name, register.unit, register.on_large_step == "ramp")
     return steps
 
 

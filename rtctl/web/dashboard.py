@@ -366,9 +366,11 @@ class WebDashboard:
                     self.applied.append(change)
                     self.changes_applied += 1
                     self._note(f"change from {client} applied at cycle {request.cycle} (t={executor.t:.6f} s): "
-                               + ", ".join(f"{name} {old:g} -> {new:g}" for (name, new), old in zip(changes, before)))
+                               + ", ".join(f"{name} {old:g} -> {new:g}" for (name, new), old in zip(changes, before))
+                               + "".join(f"; {ramp}" for ramp in request.ramping))
                     executor.mailbox.report(request)  # the retain file is written before the answer
-                    result = {"applied": True, "cycle": request.cycle, "changes": changes, "before": before}
+                    result = {"applied": True, "cycle": request.cycle, "changes": changes, "before": before,
+                              "ramping": list(request.ramping)}
                 self._reply(request_id, result)
             elif now > deadline:
                 self._reply(request_id, self._refused(client, 503, f"not applied within "
