@@ -139,6 +139,9 @@ class ControllerConfig:
     kind: str = option(doc="program: an rtctl.programs entry point, module:attribute or ./file.py:attribute")
     params: Any = option(doc="the kind's Params")
     summary: str = option("", doc="one line for listings")
+    unguarded_travel: tuple[str, ...] = option((), doc="position channels of the profile's travel axes this program "
+                                                   "runs without guarding (stated, never silent: building a program "
+                                                   "that leaves an axis unguarded is refused unless it is listed here)")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -167,7 +170,10 @@ class HmiRegister:
     group: str | None = option(None, doc="registers of one group must be written in one request and apply together")
     controllers: tuple[str, ...] = option((), doc="served only while one of these controllers runs; empty = always")
     max_step: float | None = quantity("@unit", None, minimum=0.0, exclusive_minimum=True,
-                                      doc="writes changing the present value by more than this are refused")
+                                      doc="writes changing the present value by more than this are refused "
+                                          "(or ramped: on_large_step)")
+    on_large_step: Literal["refuse", "ramp"] = option("refuse", doc="a write further than max_step from the present "
+                                                      "value: refuse it, or ramp the value to it at max_step per second")
     within: str | None = option(None, doc="the machine limit a set point's minimum..maximum must lie inside: "
                                           "travel:CHANNEL (a travel axis's limit) or balance (upright ± region)")
 
