@@ -10,8 +10,10 @@ experiment and the profile's machine has a table for it (``log_report`` of
 
 Before the tables: how the run ended (stopped and why, or the fault and its
 reason, from the end marker), what the drive was sent (cycles ok, held,
-safe; bad inputs by kind; overruns; the values written last), and what the
-reader dropped from a damaged log and why.  A file that is not a log is one
+safe; bad inputs by kind; overruns; the values written last), the run's
+events (fault, stop, overruns, I/O holds, online changes, refusals, alarms and
+who acknowledged them, see :mod:`rtctl.log.events`), and what the reader
+dropped from a damaged log and why.  A file that is not a log is one
 line and exit 2.
 """
 
@@ -24,6 +26,7 @@ import os
 import numpy as np
 
 from rtctl.errors import ConfigError
+from rtctl.log.events import report_lines
 from rtctl.log.fileformat import read as read_log_with_info
 from rtctl.log.plots import log_groups, plot_log
 from rtctl.log.recorder import WRITTEN
@@ -146,6 +149,8 @@ def run_lines(data, info) -> list[str]:
         last = "  ".join(f"{name.removesuffix(WRITTEN)}={data[name][-1]:g}"
                          + (f" {units[name]}" if units.get(name, "1") != "1" else "") for name in written)
         lines.append(f"written last ({'the safe outputs' if state else 'last row'}): {last}")
+    if info.get("events_logged") or info.get("events"):     # a log from before events says nothing of them
+        lines += report_lines(info["events"])
     for problem in info.get("problems", ()):
         lines.append(f"log damaged: {problem}")
     return lines

@@ -116,6 +116,8 @@ class HmiServer:
         self.where = where
         self.port: int | None = None
         self.changes: deque[Change] = deque(maxlen=10_000)
+        #: called with (kind, text) for each change applied and refusal (the --log recorder's)
+        self.event_sinks: list = []
         self.refusals: deque[Refusal] = deque(maxlen=10_000)
         #: refusals per Modbus exception code: the runtime's own, and the endpoint's latest totals
         self._refused_here: dict[int, int] = {}
@@ -328,8 +330,10 @@ class HmiServer:
             return self._refused(client, ILLEGAL_VALUE, f"{_describe(changes)} refused by the program: {request.error}")
         change = Change(time.time(), executor.t, request.cycle, client, tuple(changes), before)
         self.changes.append(change)
-        self._say(f"applied {client} at cycle {request.cycle} (t {executor.t:.6f} s): "
-                  + ", ".join(f"{name} {old:g} -> {new:g}" for (name, new), old in zip(changes, before)))
+        line = (f"applied {client} at cycle {request.cycle} (t {executor.t:.6f} s): "
+                + ", ".join(f"{name} {old:g} -> {new:g}" for (name, new), old in zip(changes, before)))
+        self._say(line)
+        self._event("change", f"hmi: {line}")
         executor.mailbox.report(request)  # the retain file is written before the client is answered
         return None
 
@@ -337,7 +341,12 @@ class HmiServer:
         self.refusals.append(Refusal(time.time(), client, code, reason))
         self._refused_here[code] = self._refused_here.get(code, 0) + 1
         self._say(f"refused {client} at cycle {self._executor.cycle}: {exception_text(code)}: {reason}")
+        self._event("refusal", f"hmi: refused {client}: {exception_text(code)}: {reason}")
         return code, reason
+
+    def _event(self, kind: str, text: str) -> None:
+        for sink in self.event_sinks:
+            sink(kind, text)
 
     def _say(self, line: str) -> None:
         self.audit.write(f"rtctl hmi: {line}\n")

@@ -16,6 +16,10 @@ The JSON holds ``columns``, ``units`` and the metadata.  It is written with
 room to spare and rewritten in place on a clean stop with ``complete``,
 ``rows`` and ``dropped``, so a file whose header says ``complete: false``
 was cut short (SIGKILL, power loss) and is valid up to its last whole record.
+
+The run's events are ``# event {json}`` lines among a CSV log's rows, and the
+same lines in the sidecar ``FILE.events`` of an ``.rlog`` (:mod:`rtctl.log.events`);
+:func:`read` returns them in ``info["events"]``.
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ from typing import Any, BinaryIO
 import numpy as np
 
 from rtctl.errors import ConfigError
+from rtctl.log.events import parse_events, sidecar
 
 MAGIC = b"RTCTLLOG"
 VERSION = 1
@@ -87,7 +92,9 @@ def read(path: str) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     What is valid is read; what is not is dropped and said in ``info["problems"]``
     (one short sentence each): a partial last record at any byte offset, CSV rows
     that are not ``len(columns)`` numbers (counted), an end marker that disagrees
-    with the rows read.  A file that cannot be a log at all (missing, a
+    with the rows read, an event line that is not readable, an ``.rlog``'s events
+    file missing.  The events read are ``info["events"]`` (dicts: ``cycle``, ``t``
+    in s, ``wall`` in Unix s, ``kind``, ``severity``, ``text``).  A file that cannot be a log at all (missing, a
     directory, no rtctl header, a header that is not JSON or names no columns)
     is one ConfigError line.
     """
@@ -118,7 +125,25 @@ def _read_rlog(path: str, data: bytes) -> tuple[dict[str, np.ndarray], dict[str,
     if whole != len(body):
         problems.append(f"partial last record ({len(body) - whole} of {8 * width} bytes) dropped")
     values = np.frombuffer(body[:whole], dtype="<f8").reshape(-1, width).astype(np.float64)
+    info["events"] = []
+    if isinstance(info.get("events_file"), str):
+        _read_sidecar(sidecar(path), info)
     return _columns(info, values), info
+
+
+def _read_sidecar(path: str, info: dict[str, Any]) -> None:
+    """The events of an ``.rlog`` from its events file (a missing or cut file is a problem, not an error)."""
+    try:
+        with open(path, "rb") as file:
+            text = file.read().decode("utf-8", errors="replace")
+    except OSError as exc:
+        info["problems"].append(f"events file {path} not read: {exc.strerror or exc}")
+        return
+    lines = text.split("\n")
+    if lines[-1]:
+        info["problems"].append(f"events file: partial last line ({len(lines[-1])} characters) dropped")
+    info["events"], problems = parse_events(lines[:-1])
+    info["problems"] += [f"events file: {p}" for p in problems]
 
 
 def _read_csv(path: str, data: bytes) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
@@ -149,6 +174,8 @@ def _read_csv(path: str, data: bytes) -> tuple[dict[str, np.ndarray], dict[str, 
             first_bad = first_bad or number
             continue
         rows.append(row)
+    info["events"], unreadable = parse_events(body, first_line=3)
+    problems += unreadable
     if garbage:
         problems.append(f"{garbage} malformed row{'s' if garbage > 1 else ''} dropped (first at line {first_bad})")
     if end_line is not None:

@@ -33,6 +33,10 @@ On ``stop`` (after the executor has written the safe outputs, also on SIGTERM)
 the rest is drained, the end marker written and the file fsync'ed, so the log
 is complete; after SIGKILL it is valid up to the last flush (the reader drops
 a partial last row).
+
+Under an executor the run's events (fault, stop, overruns, I/O holds, online
+changes, refusals, acknowledges) are written with the rows, see
+:mod:`rtctl.log.events`.
 """
 
 from __future__ import annotations
@@ -50,6 +54,7 @@ import numpy as np
 
 from rtctl.errors import ConfigError
 from rtctl.log import fileformat
+from rtctl.log.events import RunEvents, sidecar
 from rtctl.profile.schema import LogConfig
 
 #: rows formatted per string operation, and the pause after each, so the drain
@@ -177,6 +182,9 @@ class Recorder:
         self._capacity = 0
         self._width = 0
         self._executor = None
+        #: the run's events, written with the rows (under an executor)
+        self.events: RunEvents | None = None
+        self._events_file = None
 
     @classmethod
     def for_profile(cls, path: str | os.PathLike, profile, **metadata: Any) -> Recorder:
@@ -197,10 +205,20 @@ class Recorder:
             self.lossless = True
         self.metadata.setdefault("controller", executor.program.kind)
         self.metadata["clock"] = "simulated" if self.lossless else "wall"
+        self.metadata["events_logged"] = True
+        if self.format == "rlog":
+            self.metadata["events_file"] = os.path.basename(sidecar(self.path))
         columns = available_columns(executor.image, executor.program, executor, SCAN_FIGURES, self.units_of,
                                     written=executor.applied)
         self.open(executor.image, executor.program, executor.period_s, columns)
         self._executor = executor
+        if self.format == "rlog":
+            try:
+                self._events_file = open(sidecar(self.path), "wb")
+            except OSError as exc:
+                raise ConfigError(f"--log {self.path}: cannot open its events file: {exc.strerror or exc}") from None
+        self.events = RunEvents()
+        self.events.start(executor)
         image, program = executor.image, executor.program
         every = 2 + 2 * len(image.outputs) + len(image.inputs) + len(program.trace) + len(SCAN_FIGURES)
         if not self.config.signals and self._width == every:  # every column, in available_columns' order
@@ -301,6 +319,7 @@ class Recorder:
             self.lossless = True  # the ring is empty: the last row always fits
             self.on_cycle(executor.cycle, executor.t, executor.image, executor.program)
             self._drain()
+            self._write_events()
             reason = executor.fault_reason or executor.stop_reason or ""
             end.update(rows=self.rows, state=executor.state.value, reason=reason[:fileformat.MAX_REASON],
                        cycles=executor.cycle, duration=executor.t)
@@ -309,6 +328,11 @@ class Recorder:
         os.fsync(self._file.fileno())
         self._file.close()
         self._file = None
+        if self._events_file is not None:
+            self._events_file.close()
+            self._events_file = None
+        if self.events is not None:
+            self.events.closed(sidecar(self.path) if self.format == "rlog" else self.path)
 
     def __enter__(self) -> Recorder:
         return self
@@ -322,6 +346,18 @@ class Recorder:
             self._wake.wait(self.config.flush)
             self._wake.clear()
             self._drain()
+            self._write_events()
+
+    def _write_events(self) -> None:
+        """Look for new events in the executor's status and write them after the rows drained so far."""
+        if self.events is None:
+            return
+        self.events.observe()
+        lines = self.events.take()
+        if lines:
+            file = self._events_file or self._file
+            file.write(lines.encode())
+            file.flush()
 
     def _drain(self) -> None:
         end = self._written

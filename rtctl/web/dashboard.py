@@ -45,6 +45,7 @@ from collections import deque
 from rtctl.errors import ConfigError
 from rtctl.hmi.register_map import RegisterMap, served_registers
 from rtctl.hmi.server import Change, Refusal
+from rtctl.log.events import executor_status
 from rtctl.profile.schema import Profile, WebConfig
 from rtctl.scan.child_process import ChildProcess
 from rtctl.scan.lifecycle import State
@@ -61,8 +62,6 @@ log = logging.getLogger("rtctl.web")
 SEND_TIMEOUT = 2.0
 #: ring length in bridge refresh intervals (slack before the oldest rows are dropped)
 RING_REFRESHES = 64
-_COUNTERS = ("cycles", "overruns", "overruns_runtime", "overruns_host", "missed_slots", "io_bad_cycles",
-             "safe_cycles")
 _HISTOGRAMS = ("latency", "cycle", "cpu", "program")
 
 
@@ -126,6 +125,8 @@ class WebDashboard:
         self._stopping = threading.Event()
         self._pending: list = []
         self.run_id: str | None = None
+        #: called with (kind, text) for each change applied, refusal and acknowledge (the --log recorder's)
+        self.event_sinks: list = []
 
     # -- housekeeper interface ------------------------------------------------------
     def start(self, executor) -> None:
@@ -269,9 +270,7 @@ class WebDashboard:
             histograms[name] = ({"count": h.count, "min": h.minimum, "max": h.maximum, "mean": h.total / h.count}
                                 if h.count else {"count": 0})
         return {
-            "state": executor.state.value, "fault": executor.fault_reason, "stop": executor.stop_reason,
-            "cycle": executor.cycle, "t": executor.t, "wall": time.time(),
-            "counters": {name: getattr(stats, name) for name in _COUNTERS}, "histograms": histograms,
+            **executor_status(executor), "histograms": histograms,
             "params": {r.config.name: float(parameters.get(r.target, float("nan"))) for r in self.params},
             "outputs": dict(zip(executor.image.output_names, executor.applied)),
             "lost": self.ring.lost if self.ring else 0,
@@ -341,6 +340,8 @@ class WebDashboard:
             _, cycle, t, severity, event_kind, text = message
             where = f"cycle {cycle} (t={t:.6f} s)" if cycle is not None else "before the first status"
             self._note(f"{severity} {event_kind} at {where}: {text}")
+            if event_kind == "ack":         # the other kinds the recorder sees in the executor itself
+                self._event("ack", text)
         elif kind == "stop-request":
             _, request_id, client = message
             if executor.state is not State.ACTIVE:
@@ -365,8 +366,10 @@ class WebDashboard:
                     change = Change(time.time(), executor.t, request.cycle, client, changes, before)
                     self.applied.append(change)
                     self.changes_applied += 1
-                    self._note(f"change from {client} applied at cycle {request.cycle} (t={executor.t:.6f} s): "
-                               + ", ".join(f"{name} {old:g} -> {new:g}" for (name, new), old in zip(changes, before)))
+                    line = (f"change from {client} applied at cycle {request.cycle} (t={executor.t:.6f} s): "
+                            + ", ".join(f"{name} {old:g} -> {new:g}" for (name, new), old in zip(changes, before)))
+                    self._note(line)
+                    self._event("change", f"web: {line}")
                     executor.mailbox.report(request)  # the retain file is written before the answer
                     result = {"applied": True, "cycle": request.cycle, "changes": changes, "before": before}
                 self._reply(request_id, result)
@@ -385,7 +388,12 @@ class WebDashboard:
         self.refused.append(Refusal(time.time(), client, code, reason))
         log.warning("web write from %s refused (%d): %s", printable(client), code, reason)
         self._say(f"refused write from {client}: {reason}")
+        self._event("refusal", f"web: write from {client} refused ({code}): {reason}")
         return {"refused": reason, "status": code}
+
+    def _event(self, kind: str, text: str) -> None:
+        for sink in self.event_sinks:
+            sink(kind, printable(text))
 
     def _note(self, line: str) -> None:
         line = printable(line)
