@@ -77,13 +77,14 @@ class DashboardRun:
     for the pendulum to fall.
     """
 
-    def __init__(self, workdir: Path, duration: float = 180.0, extra: tuple[str, ...] = ()) -> None:
+    def __init__(self, workdir: Path, duration: float = 180.0, extra: tuple[str, ...] = (),
+                 override: Path = OVERRIDE) -> None:
         self.port = free_port()
         self.url = f"http://127.0.0.1:{self.port}/"
         self.stats = workdir / "stats.json"
         self.stdout = open(workdir / "run.out", "w+", encoding="utf-8")
         self.stderr = open(workdir / "run.err", "w+", encoding="utf-8")
-        command = [sys.executable, "-m", "rtctl", "run", "--profile", "quanser-rip", "--override", str(OVERRIDE),
+        command = [sys.executable, "-m", "rtctl", "run", "--profile", "quanser-rip", "--override", str(override),
                    "--no-hmi", "--no-status", "--duration", f"{duration:g}",
                    "--web", f"127.0.0.1:{self.port}", "--stats-json", str(self.stats), *extra]
         self.process = subprocess.Popen(command, stdout=self.stdout, stderr=self.stderr, stdin=subprocess.DEVNULL)

@@ -7,7 +7,13 @@ the state read "active", changes a gain and sees it applied, sees an
 out-of-range value refused with its reason, applies a group, presses Stop and
 sees the run end on its safe outputs (exit code 0), reloads the page after
 the end and still sees how the run ended (``--web-linger``).  A second run
-kills the web process and sees the page turn to "no data" with Stop disabled.
+kills the web process and sees the page turn to "no data" with Stop disabled,
+within 1 s of its last update by the page's own clock.  A third run faults (a
+40 V pulse knocks the pendulum over at 6 s): the operator acknowledges the
+fault's alarm after the end, sees the acknowledge in the audit, reloads and
+sees the verdict, the fault and the safe outputs, downloads the trend CSV
+with the page's button (units and run id in its header), and finds the fault
+and its acknowledge in the run's ``--log`` and in ``rtctl report``.
 
 ``RTCTL_DASHBOARD_SCREENSHOT=docs/dashboard.png`` saves the page's screenshot
 (the one in the README).
@@ -15,14 +21,18 @@ kills the web process and sees the page turn to "no data" with Stop disabled.
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import re
 import signal
+import subprocess
+import sys
+import time
 
 import pytest
 
-from tests.web.browser import (DashboardRun, browser_missing, profile_dir, remove, screenshot_target,
+from tests.web.browser import (OVERRIDE, DashboardRun, browser_missing, profile_dir, remove, screenshot_target,
                                start_browser, wait_until_served)
 
 pytestmark = pytest.mark.skipif(browser_missing() is not None, reason=str(browser_missing()))
@@ -244,8 +254,10 @@ def test_a_dead_feed_never_looks_live(session):
     driver.execute_script("""
       window.noDataAt = null;
       new MutationObserver(() => {
-        if (window.noDataAt === null && document.getElementById('state').textContent === 'no data')
+        if (window.noDataAt === null && document.getElementById('state').textContent === 'no data') {
           window.noDataAt = performance.now();
+          window.noDataAge = document.getElementById('age').textContent;
+        }
       }).observe(document.getElementById('state'), {childList: true, characterData: true, subtree: true});""")
     killed_at = driver.execute_script("return performance.now();")
     os.kill(_web_process(run), signal.SIGKILL)
@@ -255,4 +267,81 @@ def test_a_dead_feed_never_looks_live(session):
     assert not driver.find_element("id", "param-apply-k_pendulum").is_enabled()
     delay = driver.execute_script("return window.noDataAt;") - killed_at
     print(f"\nweb process killed -> page shows 'no data' after {delay:.0f} ms (goal: under 1000 ms)")
+    # by the page's own clock: "no data" was shown within 1 s of the last update it received
+    age = re.fullmatch(r"updated (\d+\.\d) s ago", driver.execute_script("return window.noDataAge;"))
+    assert age and float(age[1]) <= 1.0, age
     assert run.process.poll() is None          # the run goes on without its dashboard
+
+
+#: added to dashboard-override.yaml for the fault run: a 40 V pulse on the arm motor 6 s into the run knocks
+#: the balancing pendulum over, the LQR's "pendulum fell" fault
+FALL = """
+plant:
+  disturbances:
+    - {kind: pulse, target: voltage, start: 6 s, amplitude: 40, width: 0.5 s}
+"""
+#: the fault run's linger: the operator acknowledges, reloads and downloads within it, s
+FAULT_LINGER = 20.0
+
+
+def test_an_operator_acknowledges_the_fault_reloads_and_exports(tmp_path):
+    user_data = profile_dir()
+    downloads = tmp_path / "downloads"
+    downloads.mkdir()
+    driver = start_browser(user_data)
+    log = tmp_path / "run.csv"
+    override = tmp_path / "fall-override.yaml"
+    override.write_text(OVERRIDE.read_text() + FALL)
+    run = DashboardRun(tmp_path, extra=("--web-linger", f"{FAULT_LINGER:g}", "--log", str(log)), override=override)
+    try:
+        wait_until_served(run.url + "api/session", run.process)
+        wait = _Wait(driver, run)
+        driver.get(run.url)
+        # the fault: its alarm on top with Acknowledge, the verdict line, the safe outputs
+        wait.until(lambda d: _text(d, "state") == "fault", "the fault")
+        wait.until(lambda d: "ended fault" in _text(d, "verdict"), "the verdict line")
+        run_id = driver.execute_script("return fetch('/api/history').then(r => r.json()).then(j => j.run);")
+        assert f"run {run_id} ended fault" in _text(driver, "verdict") and "pendulum fell" in _text(driver, "verdict")
+        # (a loaded host may have raised an overrun alarm too: the fault's is the one acknowledged here)
+        alarm = next(a for a in driver.find_elements("css selector", "#alarms .alarm")
+                     if "fault: pendulum fell" in a.text)
+        alarm_id = alarm.get_attribute("id")
+        button = alarm.find_element("tag name", "button")
+        assert button.text == "Acknowledge"
+        button.click()
+        wait.until(lambda d: not d.find_elements("id", alarm_id), "the alarm acknowledged")
+        wait.until(lambda d: re.search(r"fault: pendulum fell.* — acknowledged by 127\.0\.0\.1:\d+",
+                                       _text(d, "events")), "the acknowledge in the event list")
+        wait.until(lambda d: "acknowledge alarm" in _text(d, "audit"), "the acknowledge in the audit")
+        # reloaded within the linger: the verdict, the fault, the safe outputs and the last values
+        driver.refresh()
+        wait.until(lambda d: _text(d, "state") == "fault" and "ended fault" in _text(d, "verdict"), "the reload")
+        assert "pendulum fell" in _text(driver, "reason") and "safe outputs" in _text(driver, "outputs-note")
+        assert float(_text(driver, "output-voltage")) == 0.0 and _text(driver, "value-input-pendulum_angle") != "–"
+        assert "acknowledged by 127.0.0.1:" in _text(driver, "events")
+        # "CSV: all" downloads the trend: a comment header with the run id, then a unit for every column
+        driver.execute_cdp_cmd("Browser.setDownloadBehavior", {"behavior": "allow", "downloadPath": str(downloads)})
+        _press(wait, driver, "csv-all")
+        deadline = time.monotonic() + WAIT
+        while not [p for p in downloads.iterdir() if p.suffix == ".csv"] and time.monotonic() < deadline:
+            time.sleep(0.1)
+        exported = next(p for p in downloads.iterdir() if p.suffix == ".csv").read_text(encoding="utf-8")
+        comments = [line for line in exported.splitlines() if line.startswith("#")]
+        assert comments[0] == f"# rtctl dashboard trend export, run {run_id}"
+        table = list(csv.reader([line for line in exported.splitlines() if not line.startswith("#")]))
+        assert table[0][:2] == ["t [s]", "θ [deg] (input:pendulum_angle)"]       # the status: entry's unit
+        assert table[0][2:4] == ["α [deg] (input:arm_angle)", "u [V] (output:voltage)"]
+        assert len(table) > 100 and all(len(row) == 5 for row in table)
+        assert 5.0 < float(table[-1][0]) < 7.0 and abs(float(table[-1][1])) > 10     # falling, near 6 s
+        assert run.process.wait(WAIT + FAULT_LINGER) == 4
+    finally:
+        driver.quit()
+        remove(user_data)
+        run.close()
+    # the run's log has the fault and its acknowledge; rtctl report prints both, with who and when
+    report = subprocess.run([sys.executable, "-m", "rtctl", "report", str(log), "--no-plots"], capture_output=True,
+                            text=True, timeout=120)
+    assert report.returncode == 0, report.stderr
+    assert re.search(r"cycle \d+  \S+ \S+ UTC  fault: pendulum fell.*\[alarm, acknowledged by 127\.0\.0\.1:\d+ at ",
+                     report.stdout), report.stdout
+    assert "log damaged" not in report.stdout

@@ -1,7 +1,7 @@
 // The rtctl dashboard's alarms and events list: open alarms on top with Acknowledge, then every event.
 // Loaded before dashboard.js; window.rtctlAlarms(ui) returns {show(events)} for the page's own helpers.
 "use strict";
-window.rtctlAlarms = ({$, element, post, writable}) => {
+window.rtctlAlarms = ({$, element, post, writable, showAudit}) => {
   function showEvents(events) {
     // the unacknowledged alarms on top, each with its Acknowledge button; then the list, newest first
     const alarms = $("alarms");
@@ -35,7 +35,12 @@ window.rtctlAlarms = ({$, element, post, writable}) => {
       button.disabled = false;
       button.textContent = "Acknowledge (refused)";
       button.title = answer.refused;
+      return;
     }
+    // the list and the audit as the server has them now: after the run's end (the linger) no update comes
+    const snapshot = await (await fetch("/api/history", {cache: "no-store"})).json();
+    showEvents(snapshot.events);
+    showAudit(snapshot.audit);
   }
 
   return {show: showEvents};

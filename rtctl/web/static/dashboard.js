@@ -451,7 +451,7 @@
   }
 
   // the alarms and events list (static/alarms.js), drawn with this page's helpers
-  const alarms = window.rtctlAlarms({$, element, post, writable: () => state.writable});
+  const alarms = window.rtctlAlarms({$, element, post, writable: () => state.writable, showAudit});
   const showEvents = alarms.show;
 
   function refusedSlot(reason) {
