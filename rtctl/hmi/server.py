@@ -345,6 +345,7 @@ class HmiServer:
         return code, reason
 
     def _event(self, kind: str, text: str) -> None:
+        """Hand one event to the event sinks (the --log recorder's): a change or a refusal."""
         for sink in self.event_sinks:
             sink(kind, text)
 

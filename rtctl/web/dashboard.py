@@ -392,6 +392,7 @@ class WebDashboard:
         return {"refused": reason, "status": code}
 
     def _event(self, kind: str, text: str) -> None:
+        """Hand one event to the event sinks (the --log recorder's): a change, a refusal, an acknowledge."""
         for sink in self.event_sinks:
             sink(kind, printable(text))
 
