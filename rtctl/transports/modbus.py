@@ -1,4 +1,4 @@
-"""Modbus TCP and RTU transports (pymodbus synchronous client).
+"""Modbus TCP and RTU transports on rtctl's own master (``modbus_wire``: the wire, ``modbus_pdu``: the PDUs).
 
 One scan is one FC23 (read/write multiple registers) transaction when the
 device supports it (``combined: true``): it writes the outputs of the previous
@@ -43,7 +43,7 @@ from typing import Any, Literal
 
 from rtctl.errors import ConfigError, InfeasibleError, TransportError
 from rtctl.profile.fields import number, option, quantity
-from rtctl.transports import codecs, feasibility
+from rtctl.transports import codecs, feasibility, modbus_pdu
 from rtctl.transports.base import Shutdown, Status
 from rtctl.transports.link import DISABLE_TIME, FieldTransport, StaleCounter, io_timeout, link_params, parse_url
 
@@ -196,6 +196,11 @@ class ModbusTransport(FieldTransport):
         for value, (offset, kind, order) in zip(safe_raw, self._out_layout):
             codecs.encode(value, kind, order, self._words, offset)
         self._stale = StaleCounter(params.stale_cycles)
+        # the scan's requests, packed in place each scan (rtctl.transports.modbus_pdu)
+        self._fc16_request = modbus_pdu.WriteRequest(wb.start, wb.count) if wb else None
+        self._fc23_request = modbus_pdu.WriteRequest(wb.start, wb.count, rb.start, rb.count) if wb and rb else None
+        self._fc3_request = modbus_pdu.read_request(rb.start, rb.count) if rb else b""
+        self._reply = modbus_pdu.RegisterReply(rb.count if rb else 0)
         self._wire: Any = None
         #: s this scan's FC3 took of the I/O budget it shares with the FC16 after it
         self._read_took = 0.0
@@ -416,15 +421,11 @@ class ModbusTransport(FieldTransport):
                 break
         return self.status_word & ENABLED_MASK == ENABLED_STATE
 
-    def _fc23(self) -> bytes:
-        rb, wb = self.read_block, self.write_block
-        words = self._words
-        return struct.pack(f">BHHHHB{len(words)}H", 23, rb.start, rb.count, wb.start, len(words), 2 * len(words),
-                           *words)
+    def _fc23(self) -> bytearray:
+        return self._fc23_request.pack(self._words)
 
-    def _fc16(self) -> bytes:
-        words = self._words
-        return struct.pack(f">BHHB{len(words)}H", 16, self.write_block.start, len(words), 2 * len(words), *words)
+    def _fc16(self) -> bytearray:
+        return self._fc16_request.pack(self._words)
 
     def _transact(self, pdu: bytes, timeout: float | None = None) -> tuple[Status, bytes | None]:
         """One request on the wire within ``timeout`` (default: the I/O budget)."""
@@ -439,18 +440,17 @@ class ModbusTransport(FieldTransport):
         return status, reply
 
     def _read(self, t: float, raw_inputs: list[float]) -> Status:
-        rb = self.read_block
         if self.combined:
             status, reply = self._transact(self._fc23())
         else:
             started = time.monotonic()
-            status, reply = self._transact(struct.pack(">BHH", 3, rb.start, rb.count))
+            status, reply = self._transact(self._fc3_request)
             self._read_took = time.monotonic() - started
         if status:
             return status
-        if len(reply) != 2 + 2 * rb.count or reply[1] != 2 * rb.count:
+        words = self._reply.unpack(reply)
+        if words is None:
             return Status.CRC_ERROR
-        words = struct.unpack_from(f">{rb.count}H", reply, 2)
         decode = codecs.decode
         for i, (offset, kind, order) in enumerate(self._in_layout):
             raw_inputs[i] = float(decode(words, offset, kind, order))

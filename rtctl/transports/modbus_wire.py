@@ -9,10 +9,15 @@ counted as *late* (:attr:`Wire.late`, with how late the latest one was);
 only a frame that fails its checks (RTU CRC, an MBAP header that is not
 Modbus) is a CRC error.
 
-Both classes do blocking I/O with an explicit deadline, allocate a reply
-buffer per transaction (a few small bytes objects: the same cost as the
-pymodbus client they replace) and never raise inside the scan:
-:meth:`Wire.transact` returns ``(Status, reply PDU or None)``.
+Both classes do blocking I/O with an explicit deadline and never raise
+inside the scan: :meth:`Wire.transact` returns ``(Status, reply PDU or
+None)``.  TCP's hot path is lean: the MBAP header is packed into one
+preallocated buffer and sent with the PDU in one ``sendmsg``, the socket is
+drained before a request only while a timed-out request may still be
+answered (otherwise nothing can be waiting but a frame no one asked for,
+which the reply check finds just the same), and one ``select`` + one
+``recv`` take a reply that arrives whole; the reply PDU is the one object
+made per transaction.
 """
 
 from __future__ import annotations
@@ -85,7 +90,9 @@ class TcpWire(Wire):
         self.sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         self.sock.setblocking(False)
         self._tid = 0
+        self._header = bytearray(MBAP.size)
         self._buffer = bytearray()
+        self._readable = (self.sock,)
         #: transaction id -> (function, deadline) of requests that timed out
         self._timed_out: dict[int, tuple[int, float]] = {}
         self.connected = True
@@ -97,22 +104,28 @@ class TcpWire(Wire):
         except OSError:
             pass
 
-    def transact(self, unit: int, pdu: bytes, timeout: float) -> tuple[Status, bytes | None]:
+    def transact(self, unit: int, pdu: bytes | bytearray, timeout: float) -> tuple[Status, bytearray | None]:
         if not self.connected:
             return Status.DISCONNECTED, None
         self._tid = tid = self._tid % 0xFFFF + 1
-        self._timed_out.pop(tid, None)
+        timed_out = self._timed_out
+        if timed_out:
+            timed_out.pop(tid, None)
         started = time.monotonic()
         deadline = started + timeout
         try:
-            self._collect(0.0)   # replies that came since the last transaction are late: counted now
-            self._send(MBAP.pack(tid, 0, len(pdu) + 1, unit) + pdu, deadline)
+            if timed_out:
+                self._collect(0.0)   # replies that came since the last transaction are late: counted now
+            MBAP.pack_into(self._header, 0, tid, 0, len(pdu) + 1, unit)
+            self._send(pdu, deadline)
+            buffer = self._buffer
             while True:
-                status, reply = self._take(tid)
-                if status is not None:
-                    if status == Status.OK:
-                        self.last_reply_time = time.monotonic() - started
-                    return status, reply
+                if len(buffer) >= 7:   # an MBAP header's worth: there may be a reply to take
+                    status, reply = self._take(tid)
+                    if status is not None:
+                        if status == Status.OK:
+                            self.last_reply_time = time.monotonic() - started
+                        return status, reply
                 if not self._collect(deadline - time.monotonic()):
                     break
         except (ConnectionError, OSError):
@@ -128,8 +141,15 @@ class TcpWire(Wire):
             del self._timed_out[next(iter(self._timed_out))]
         return Status.TIMEOUT, None
 
-    def _send(self, frame: bytes, deadline: float) -> None:
-        view = memoryview(frame)
+    def _send(self, pdu: bytes | bytearray, deadline: float) -> None:
+        """The header and ``pdu`` in one ``sendmsg``; what a full socket buffer left, in a loop until ``deadline``."""
+        try:
+            sent = self.sock.sendmsg((self._header, pdu))
+        except BlockingIOError:
+            sent = 0
+        if sent == len(self._header) + len(pdu):
+            return
+        view = memoryview(bytes(self._header) + bytes(pdu))[sent:]
         while view:
             try:
                 sent = self.sock.send(view)
@@ -142,9 +162,22 @@ class TcpWire(Wire):
                 select.select((), (self.sock,), (), max(0.0, deadline - time.monotonic()))
 
     def _collect(self, wait: float) -> bool:
-        """Read what has arrived, waiting up to ``wait`` s for the first bytes; False when nothing came."""
-        if wait > 0.0 and not select.select((self.sock,), (), (), wait)[0]:
-            return False
+        """Read what has arrived, waiting up to ``wait`` s for the first bytes; False when nothing came.
+
+        After a wait, one ``recv``: a reply that came whole is all there is (the
+        caller collects again for the rest of a partial one).
+        """
+        if wait > 0.0:
+            if not select.select(self._readable, (), (), wait)[0]:
+                return False
+            try:
+                chunk = self.sock.recv(4096)
+            except (BlockingIOError, InterruptedError):
+                return True   # readable but nothing there (a spurious wake-up): wait again
+            if not chunk:
+                raise ConnectionError("closed by the device")
+            self._buffer += chunk
+            return True
         got = False
         while True:
             try:
@@ -156,7 +189,7 @@ class TcpWire(Wire):
             self._buffer += chunk
             got = True
 
-    def _take(self, tid: int) -> tuple[Status | None, bytes | None]:
+    def _take(self, tid: int) -> tuple[Status | None, bytearray | None]:
         """This request's reply from the buffer, discarding (and counting) late ones; (None, None) when not yet."""
         buffer = self._buffer
         while len(buffer) >= 7:
@@ -166,7 +199,7 @@ class TcpWire(Wire):
                 return Status.CRC_ERROR, None
             if len(buffer) < 6 + length:
                 return None, None
-            pdu = bytes(buffer[7:6 + length])
+            pdu = buffer[7:6 + length]
             del buffer[:6 + length]
             if transaction == tid:
                 if pdu[0] & 0x80:
