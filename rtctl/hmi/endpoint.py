@@ -54,6 +54,7 @@ from pymodbus.server.requesthandler import ServerRequestHandler
 from pymodbus.simulator import DataType, SimData, SimDevice
 
 from rtctl.hmi import strict
+from rtctl.hmi.allow import allowed_networks
 from rtctl.hmi.register_map import RegisterMap, WriteRefused
 from rtctl.profile.schema import HmiConfig
 from rtctl.scan.child_process import child_setup
@@ -70,11 +71,6 @@ TOTALS_INTERVAL = 0.1
 CONNECTION_LINE_INTERVAL = 1.0
 
 _client: contextvars.ContextVar[str] = contextvars.ContextVar("rtctl_hmi_client", default="?")
-
-
-def allowed_networks(allow) -> tuple:
-    """The allow-list as ``ipaddress`` networks (``ValueError`` names a bad entry)."""
-    return tuple(ipaddress.ip_network(entry, strict=False) for entry in allow)
 
 
 class Endpoint:

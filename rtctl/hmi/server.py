@@ -47,7 +47,7 @@ from dataclasses import dataclass
 from types import SimpleNamespace
 
 from rtctl.errors import ConfigError
-from rtctl.hmi.endpoint import allowed_networks
+from rtctl.hmi.allow import allowed_networks
 from rtctl.hmi.register_map import DEVICE_FAILURE, ILLEGAL_VALUE, RegisterMap, served_registers
 from rtctl.profile.schema import HmiConfig
 from rtctl.scan.child_process import ChildProcess
