@@ -16,8 +16,8 @@ preallocated buffer and sent with the PDU in one ``sendmsg``, the socket is
 drained before a request only while a timed-out request may still be
 answered (otherwise nothing can be waiting but a frame no one asked for,
 which the reply check finds just the same), and one ``select`` + one
-``recv`` take a reply that arrives whole; the reply PDU is the one object
-made per transaction.
+``recv_into`` (a preallocated chunk) take a reply that arrives whole; the
+reply PDU is the one object made per transaction.
 """
 
 from __future__ import annotations
@@ -92,7 +92,9 @@ class TcpWire(Wire):
         self._tid = 0
         self._header = bytearray(MBAP.size)
         self._buffer = bytearray()
-        self._readable = (self.sock,)
+        self._readable = (self.sock.fileno(),)
+        self._chunk = bytearray(4096)
+        self._chunk_view = memoryview(self._chunk)
         #: transaction id -> (function, deadline) of requests that timed out
         self._timed_out: dict[int, tuple[int, float]] = {}
         self.connected = True
@@ -171,12 +173,12 @@ class TcpWire(Wire):
             if not select.select(self._readable, (), (), wait)[0]:
                 return False
             try:
-                chunk = self.sock.recv(4096)
+                got = self.sock.recv_into(self._chunk)
             except (BlockingIOError, InterruptedError):
                 return True   # readable but nothing there (a spurious wake-up): wait again
-            if not chunk:
+            if not got:
                 raise ConnectionError("closed by the device")
-            self._buffer += chunk
+            self._buffer += self._chunk_view[:got]
             return True
         got = False
         while True:
