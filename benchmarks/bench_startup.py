@@ -12,7 +12,8 @@ variants (so load from other jobs spreads over all of them):
   -C DIR``, with the ``rtctl.egg-info`` of that tree's editable install copied
   in, so its own entry points are found) run by the same interpreter, on that
   tree's own profiles;
-- ``python -c pass`` and ``import numpy``: the floor every variant pays.
+- ``python -c pass``, ``import numpy`` and ``import numpy, yaml``: the floor every variant pays (the
+  last is the issue's baseline for ``run quanser-rip --fast 0.01 s``).
 
 Prints the median wall time per command and variant and the ratio to
 ``lean``; ``--json`` writes them.
@@ -39,7 +40,7 @@ COMMANDS = {
     "run cp1h-cart --fast 0.1 s": ["run", "--profile", "cp1h-cart", "--fast", "--duration", "0.1", "--no-hmi"],
 }
 EAGER = "import filterpy.kalman, scipy.stats, scipy.linalg"
-FLOORS = {"python -c pass": "pass", "import numpy": "import numpy"}
+FLOORS = {"python -c pass": "pass", "import numpy": "import numpy", "import numpy, yaml": "import numpy, yaml"}
 
 
 def _cli(args: list[str], preload: str = "") -> list[str]:
