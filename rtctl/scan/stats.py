@@ -20,6 +20,7 @@ import gc
 import os
 import time
 from array import array
+from itertools import compress, islice
 
 FINE_NS = 100
 FINE_BINS = 100_000          # 100 ns x 100_000 = a 10 ms window
@@ -68,14 +69,21 @@ class Histogram:
             self.maximum = value_ns
 
     def _bins(self):
-        """(count, low edge ns, width ns) of every bin, in value order (off the scan: a generator)."""
-        below = self.origin // COARSE_NS
-        for i in range(below):
-            yield self.coarse[i], i * COARSE_NS, COARSE_NS
-        for i, n in enumerate(self.fine):
-            yield n, self.origin + i * FINE_NS, FINE_NS
-        for i in range((self.origin + FINE_SPAN_NS) // COARSE_NS, COARSE_BINS):
-            yield self.coarse[i], i * COARSE_NS, COARSE_NS
+        """(count, low edge ns, width ns) of every bin that holds a value, in value order (off the scan: a generator).
+
+        Empty bins are skipped by ``itertools.compress``, at C speed: of the
+        200 000 bins a run fills few, and walking all of them in Python cost
+        ~3 ms per percentile (18 per run summary).
+        """
+        coarse, fine, origin = self.coarse, self.fine, self.origin
+        below = origin // COARSE_NS
+        for i in compress(range(below), coarse):
+            yield coarse[i], i * COARSE_NS, COARSE_NS
+        for i in compress(range(FINE_BINS), fine):
+            yield fine[i], origin + i * FINE_NS, FINE_NS
+        above = (origin + FINE_SPAN_NS) // COARSE_NS
+        for i in compress(range(above, COARSE_BINS), islice(coarse, above, None)):
+            yield coarse[i], i * COARSE_NS, COARSE_NS
 
     def percentile_bounds(self, p: float) -> tuple[float, float]:
         """The interval (ns) the p-th percentile lies in: its bin, narrowed to the exact min and max."""
