@@ -26,9 +26,11 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -66,13 +68,18 @@ def measure(rounds: int, baseline_tree: Path | None) -> dict[str, dict[str, floa
     here = Path(__file__).resolve().parent.parent
     env = dict(os.environ, RTCTL_PROFILES=str(here / "firmware_profiles"))
     env.pop("PYTHONDONTWRITEBYTECODE", None)   # the warm-up run leaves byte code, as an install does
+    # each variant its own entry-point cache (rtctl/plugins/entry_points.py): the baseline tree's search path
+    # differs, and one shared cache file would be rewritten by every other start, a miss for every variant
+    cache = Path(tempfile.mkdtemp(prefix="bench-startup-"))
+    env = dict(env, RTCTL_CACHE_DIR=str(cache / "tree"))
     variants = {"lean": lambda args: (_cli(args), here, env)}
     if _has_filterpy():
         variants["eager"] = lambda args: (_cli(args, EAGER), here, env)
     if baseline_tree is not None:
         # the tree's own profiles (their format may differ) and its own entry points: a checkout with the
         # rtctl.egg-info of its own `pip install -e`, found on PYTHONPATH before this venv's rtctl
-        tree_env = dict(env, PYTHONPATH=str(baseline_tree), RTCTL_PROFILES=str(baseline_tree / "firmware_profiles"))
+        tree_env = dict(env, PYTHONPATH=str(baseline_tree), RTCTL_PROFILES=str(baseline_tree / "firmware_profiles"),
+                        RTCTL_CACHE_DIR=str(cache / "baseline-tree"))
         variants["baseline-tree"] = lambda args: (_cli(args), baseline_tree, tree_env)
     samples: dict[str, dict[str, list[float]]] = {name: {} for name in (*COMMANDS, *FLOORS)}
     for argv, cwd, e in [v(a) for a in COMMANDS.values() for v in variants.values()]:
@@ -83,6 +90,7 @@ def measure(rounds: int, baseline_tree: Path | None) -> dict[str, dict[str, floa
         for label, args in COMMANDS.items():
             for variant, build in variants.items():
                 samples[label].setdefault(variant, []).append(_seconds(*build(args)))
+    shutil.rmtree(cache, ignore_errors=True)
     return {label: {variant: statistics.median(values) for variant, values in by_variant.items()}
             for label, by_variant in samples.items()}
 
