@@ -56,14 +56,12 @@ from pymodbus.server.requesthandler import ServerRequestHandler
 from pymodbus.simulator import DataType, SimData, SimDevice
 
 from rtctl.hmi import strict
-from rtctl.hmi.register_map import RegisterMap, WriteRefused
+from rtctl.hmi.allow import allowed_networks
+from rtctl.hmi.register_map import RAMPED, RegisterMap, WriteRefused
 from rtctl.profile.schema import HmiConfig
 from rtctl.scan.child_process import child_setup
 from rtctl.transports.modbus import exception_text
 
-#: the runtime's answer to a write it applied as a ramp (``on_large_step: ramp``): the holding words keep the
-#: scan's present value, refreshed as it ramps, not the written target
-RAMPED = (0, "ramped")
 #: writes waiting for the scan at once; more are answered DEVICE_BUSY
 MAX_PENDING_WRITES = 4
 #: shortest time between two writes forwarded to the runtime, s (a write flood costs the runtime
@@ -75,11 +73,6 @@ TOTALS_INTERVAL = 0.1
 CONNECTION_LINE_INTERVAL = 1.0
 
 _client: contextvars.ContextVar[str] = contextvars.ContextVar("rtctl_hmi_client", default="?")
-
-
-def allowed_networks(allow) -> tuple:
-    """The allow-list as ``ipaddress`` networks (``ValueError`` names a bad entry)."""
-    return tuple(ipaddress.ip_network(entry, strict=False) for entry in allow)
 
 
 class Endpoint:

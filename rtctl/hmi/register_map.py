@@ -125,6 +125,11 @@ class Register:
         return None
 
 
+#: the runtime's answer to a write it applied as a ramp (``on_large_step: ramp``): the holding words keep the
+#: scan's present value, refreshed as it ramps, not the written target
+RAMPED = (0, "ramped")
+
+
 class WriteRefused(Exception):
     """A write the map refuses; ``code`` is the Modbus exception code."""
 
