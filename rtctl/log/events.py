@@ -2,7 +2,7 @@
 changes, refusals and acknowledges -- with or without the dashboard.
 
 The recorder watches the executor with the dashboard's own rules
-(:class:`rtctl.web.events.EventList`: a state change, counters that rose) after
+(:class:`rtctl.log.event_list.EventList`: a state change, counters that rose) after
 each flush and once more at the stop, so an event carries the cycle and scan
 time at which the recorder saw it (within ``log.flush`` of when it happened).
 Housekeepers that see what the scan cannot -- the HMI server's and the
@@ -33,8 +33,8 @@ import threading
 import time
 from typing import Any
 
-from rtctl.web.events import EventList
-from rtctl.web.logsafe import printable
+from rtctl.log.event_list import EventList
+from rtctl.log.logsafe import printable
 
 #: the prefix of an event line
 PREFIX = "# event "

@@ -53,7 +53,7 @@ from rtctl.web.address import url_host
 from rtctl.web.answers import AnswerTally
 from rtctl.web.display import display_of
 from rtctl.web.feed import ROW_HEAD, FeedRing
-from rtctl.web.logsafe import printable
+from rtctl.log.logsafe import printable
 from rtctl.web.security import AccessPolicy, wildcard_refusal
 
 log = logging.getLogger("rtctl.web")

@@ -38,9 +38,9 @@ import numpy as np
 from rtctl.hmi.register_map import ILLEGAL_VALUE, RegisterMap, WriteRefused
 from rtctl.web.answers import AnswerTally
 from rtctl.web.display import shown
-from rtctl.web.events import EventList
+from rtctl.log.event_list import EventList
 from rtctl.web.latency import LatencyDistribution
-from rtctl.web.logsafe import printable
+from rtctl.log.logsafe import printable
 
 #: updates queued per live page before the oldest is dropped
 PAGE_QUEUE = 32

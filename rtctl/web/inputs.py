@@ -28,7 +28,7 @@ import re
 
 from starlette.requests import Request
 
-from rtctl.web.logsafe import printable
+from rtctl.log.logsafe import printable
 
 #: longest request body accepted for a write, bytes (a group of a dozen parameters is < 1 KiB)
 MAX_BODY = 4096

@@ -29,7 +29,7 @@ import hmac
 from collections.abc import Mapping
 
 from rtctl.web.address import LOOPBACK_NAMES, is_loopback, url_host
-from rtctl.web.logsafe import printable
+from rtctl.log.logsafe import printable
 from rtctl.web.sessions import SessionTable
 
 SESSION_HEADER = "x-rtctl-session"

@@ -8,7 +8,7 @@ import pytest
 
 from rtctl.web.address import is_loopback, parse_web_address
 from rtctl.web.feed import FeedRing
-from rtctl.web.logsafe import printable
+from rtctl.log.logsafe import printable
 from rtctl.web.security import AccessPolicy
 from rtctl.web.sessions import MAX_SESSIONS, SESSION_BURST, WRITER_IDLE, SessionRefused, SessionTable
 

@@ -1,8 +1,9 @@
-"""The run's event list as the dashboard keeps it: faults, overruns, I/O holds, link loss and recovery,
+"""The run's event list: faults, overruns, I/O holds, link loss and recovery,
 online changes, stops and refusals, with alarms an operator must acknowledge.
 
-Kept in the web process for the whole run (:data:`MAX_EVENTS`, the oldest
-acknowledged first to go), read from the status updates the runtime sends
+One set of rules for the dashboard (which keeps it in the web process for the
+whole run) and the log (:mod:`rtctl.log.events`).  The dashboard's list is
+kept (:data:`MAX_EVENTS`, the oldest acknowledged first to go), read from the status updates the runtime sends
 (:meth:`EventList.observe`: the state, the fault, the counters) and from the
 dashboard's own changes and refusals (:meth:`EventList.add`).  Each event has
 an id, wall time, cycle, scan time, kind, severity and text.  An *alarm*
