@@ -23,6 +23,9 @@ The rules:
 5. **The general controllers are libraries.**  ``rtctl/control/`` imports
    nothing from ``rtctl.campaign``, ``rtctl.commands``, ``rtctl.web`` or
    ``rtctl.scan`` (a program is built by the scan, not the other way round).
+6. **The log is below the rooms that read it.**  ``rtctl/log/`` imports nothing
+   from ``rtctl.web``, ``rtctl.hmi``, ``rtctl.campaign`` or ``rtctl.commands``
+   (a run with ``--log`` and nothing else imports none of them).
 """
 
 from __future__ import annotations
@@ -135,3 +138,9 @@ def test_the_general_controllers_import_no_campaign_command_or_scan():
     files = _files("rtctl/control")
     assert files
     assert _violations(files, ["rtctl.campaign", "rtctl.commands", "rtctl.web", "rtctl.scan", MACHINES]) == []
+
+
+def test_the_log_imports_no_web_hmi_campaign_or_command():
+    files = _files("rtctl/log")
+    assert files
+    assert _violations(files, ["rtctl.web", "rtctl.hmi", "rtctl.campaign", "rtctl.commands", MACHINES]) == []
