@@ -246,7 +246,7 @@ def campaign_arguments(rng: random.Random, tmp: Path) -> list[str]:
     argv = ["campaign", spec, "--inline", "--trials", "1", "--duration", "20 ms", "--output", str(tmp / "out.parquet")]
     flags = {
         "--output": ["/proc/x.parquet", str(tmp / "file.txt"), str(tmp / "missing" / "deep" / "x.parquet"),
-                     str(tmp / "file.txt" / "x.parquet"), "/nonexistent/x.parquet"],
+                     str(tmp / "file.txt" / "x.parquet"), "/proc/nope/x.parquet"],
         "--figures": ["/proc/nope/x", str(tmp / "fig"), str(tmp / "missing" / "x"), str(tmp / "file.txt")],
         "--trials": ["0", "-1", "x", "2"],   # no huge counts: the trial cap is another change
         "--duration": ["0", "-1 s", "nan", "1e400", "2 kg", "abc", "1 ms", "inf"],

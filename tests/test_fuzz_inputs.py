@@ -228,10 +228,11 @@ def test_validate_runs_the_checks_run_runs(tmp_path):
     ("--io", "modbus-tcp://127.0.0.1:0", "port must be 1-65535"),
     ("--io", "modbus-tcp://127.0.0.1:99999", "port must be 1-65535"),
     ("--io", "modbus-rtu:///dev/null?baud=0", "?baud=0: expected a value >= 300"),
-    ("--log", "/nonexistent/dir/x.csv", "no such directory"),
-    ("--stats-json", "/nonexistent/x.json", "no such directory"),
+    ("--log", "{missing}/dir/x.csv", "no such directory"),
+    ("--stats-json", "{missing}/x.json", "no such directory"),
 ])
-def test_the_issues_bad_flags_are_one_line_and_exit_2_before_anything_starts(flag, value, message):
+def test_the_issues_bad_flags_are_one_line_and_exit_2_before_anything_starts(flag, value, message, tmp_path):
+    value = value.format(missing=tmp_path / "missing")  # a folder that is not there (not one at / that may be)
     outcome = fuzzing.call(["run", "--profile", "cp1h-cart", "--duration", "1", flag, value])
     assert outcome.code == 2 and message in outcome.err and outcome.err.count("\n") == 1, outcome.err
     assert outcome.out == ""  # not even the start line
