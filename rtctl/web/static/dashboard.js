@@ -115,6 +115,10 @@
     }
   }
 
+  // the times of the last trend redraws (performance.now(), ms), for benchmarks/bench_web_frames.py
+  const drawn = [];
+  window.rtctlTrend = {frames: drawn, t: () => state.t};
+
   function drawTrends() {
     const t = state.t;
     if (!t.length) return;
@@ -126,6 +130,8 @@
     const from = state.windowS > 0 ? firstIndexAtOrAfter(t, t[last] - state.windowS) : 0;
     const x = t.slice(from);
     state.charts.forEach((chart, i) => chart.setData([x, state.values[i].slice(from)]));
+    drawn.push(performance.now());
+    if (drawn.length > 2000) drawn.splice(0, 1000);
   }
 
   function download(query) {
