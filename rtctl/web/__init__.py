@@ -4,6 +4,7 @@
 ``feed``       the scan's never-waiting hand-off: a preallocated ring of rows
 ``endpoint``   the web process (uvicorn), fed over one pipe
 ``hub``        the web process's state: history, live pages, changes in flight
+``frames``     trend samples for the pages as binary float64 blocks
 ``app``        the HTTP routes (Starlette) and security headers
 ``security``   Host, Origin, session-token and write-token rules
 ``latency``    the wake-up latency distribution shown on the page

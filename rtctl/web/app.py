@@ -7,8 +7,9 @@
 ``GET /api/history``        the trend history so far, the status, the latency figures
 ``GET /api/trend.csv``      the trend history as CSV (units in the header, the run id);
                             ``?from=T0&to=T1`` a window of scan time, s (finite, T0 <= T1)
-``GET /api/events?session`` server-sent events: one update per ``web.refresh`` (samples
-                            since the last, status, latency, audit), ``end`` at the stop;
+``GET /api/events?session`` server-sent events: first the trend ``history``, then one
+                            update per ``web.refresh`` (samples since the last as a binary
+                            block, :mod:`~rtctl.web.frames`; status, latency, audit), ``end``;
                             a page refused a live slot gets one ``refused`` event saying why
 ``POST /api/params``        ``{"values": {NAME: value}}``: one checked change, applied at a
                             cycle boundary; 200 with the cycle, or the refusal and its reason

@@ -20,7 +20,9 @@ another run (a new ``rtctl run`` on the same port) reloads instead of mixing
 two runs' data.  When the runtime's pipe closes without ``stop`` the run is
 *gone* (killed): the pages are told so, not shown its last status as live.
 
-Each live page is a :class:`Subscriber` with a short queue; a page that
+A live stream's first message is its ``history`` (the trend so far); every
+update's ``samples`` are the rows since, both as binary blocks
+(:mod:`rtctl.web.frames`).  Each live page is a :class:`Subscriber` with a short queue; a page that
 falls behind loses its oldest updates (counted), never the server's time.
 """
 
@@ -39,6 +41,7 @@ from rtctl.hmi.register_map import ILLEGAL_VALUE, RegisterMap, WriteRefused
 from rtctl.web.answers import AnswerTally
 from rtctl.web.display import shown
 from rtctl.web.events import EventList
+from rtctl.web.frames import frame
 from rtctl.web.latency import LatencyDistribution
 from rtctl.web.logsafe import printable
 
@@ -125,7 +128,7 @@ class Hub:
         self.ended = False
         self.gone: str | None = None
         self.received = 0
-        self._fresh: list[list[float]] = []
+        self._fresh: list[np.ndarray] = []
         self._latency_summary: dict = {}
         self._latency_at = 0.0
         self._ids = itertools.count(1)
@@ -183,9 +186,8 @@ class Hub:
         kept = block[block[:, 0] % self.stride == 0]
         signals = [shown(kept[:, 4 + i], display) for i, display in enumerate(self.signals)]
         columns = np.column_stack([np.round(kept[:, 1], 6), *signals])     # t to the µs, signals as displayed
-        rows_kept = columns.tolist()
-        self.history.extend(rows_kept)
-        self._fresh.extend(rows_kept)
+        self.history.extend(columns.tolist())
+        self._fresh.append(columns)
 
     def _latency(self, force: bool = False) -> dict:
         now = time.monotonic()
@@ -197,7 +199,7 @@ class Hub:
         return self._latency_summary
 
     def _broadcast(self) -> None:
-        update = {"type": "update", "run": self.run, "samples": self.columns(self._fresh), "status": self.status,
+        update = {"type": "update", "run": self.run, "samples": frame(self._fresh_rows()), "status": self.status,
                   "latency": self._latency(), "audit": list(self.audit)[-AUDIT_LIVE:]}
         if self.events.version != self._events_sent:
             self._events_sent = self.events.version
@@ -206,6 +208,17 @@ class Hub:
         self._fresh = []
         for subscriber in self.subscribers:
             subscriber.push(message)
+
+    def _fresh_rows(self) -> np.ndarray:
+        """The trend rows (t, signals ...) not yet sent to the pages."""
+        return np.concatenate(self._fresh) if self._fresh else np.empty((0, 1 + len(self.signals)))
+
+    def _history_message(self) -> str:
+        """A new page's first message: the history up to the rows its first update will carry (no hole, no twice)."""
+        rows = list(self.history)
+        rows = rows[:max(0, len(rows) - sum(len(block) for block in self._fresh))]
+        block = np.array(rows, dtype=np.float64).reshape(len(rows), 1 + len(self.signals))
+        return json.dumps({"type": "history", "run": self.run, "samples": frame(block)})
 
     def columns(self, rows) -> dict:
         """Rows of (t, signals ...) as ``{"t": [...], "values": [[...] per signal]}``."""
@@ -235,9 +248,11 @@ class Hub:
     def subscribe(self, session: str, address: str) -> Subscriber:
         """A new live page (after :meth:`slot_refusal` said None)."""
         subscriber = Subscriber(session, address)
-        if self.ended:
+        if self.ended:                  # a page loaded after the end has the history from /api/history
             subscriber.push(self._final())
             subscriber.push(None)
+        else:
+            subscriber.push(self._history_message())
         self.subscribers.add(subscriber)
         return subscriber
 

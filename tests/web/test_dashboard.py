@@ -334,6 +334,7 @@ def test_event_streams_are_limited_per_address_and_a_refused_page_is_told(profil
         pages = [Page(dashboard) for _ in range(3)]
         with pages[0].events() as first, pages[1].events() as second:
             live = [first.iter_lines(), second.iter_lines()]
+            assert [_next_event(lines)["type"] for lines in live] == ["history", "history"]   # first the trend so far
             assert [_next_event(lines)["type"] for lines in live] == ["update", "update"]
             with pages[2].events() as third:
                 refused = _next_event(third.iter_lines())
@@ -343,7 +344,7 @@ def test_event_streams_are_limited_per_address_and_a_refused_page_is_told(profil
         with pages[0].http.stream("GET", "/api/events") as bare:                          # no session: no slot
             assert "no valid session" in _next_event(bare.iter_lines())["reason"]
         with pages[2].events() as third:                                                 # the slots are free again
-            assert _next_event(third.iter_lines())["type"] == "update"
+            assert _next_event(third.iter_lines())["type"] == "history"
         for page in pages:
             page.close()
 

@@ -1,11 +1,13 @@
 // The rtctl dashboard page: live trends (uPlot), scan statistics, online parameters, stop.
 // Everything comes from this page's own origin: /api/session, /api/history, /api/events (SSE).
+// Updates are applied as they arrive (the trend rows appended, static/trend.js); what they change is
+// drawn on the next animation frame, at most once a frame.
 "use strict";
 (() => {
   const $ = (id) => document.getElementById(id);
   const COLORS = ["#2f5fd0", "#c62828", "#1a7f37", "#b26a00", "#7b3fb5", "#00838f", "#6d4c41", "#546e7a"];
   const state = {
-    session: null, charts: [], histogram: null, t: [], values: [], paused: false, windowS: 10,
+    session: null, charts: [], histogram: null, trend: null, paused: false, windowS: 10,
     historyS: 120, ended: false, messages: [], events: null, writable: false, latest: null,
     lastUpdate: 0, stale: false, leaving: false,
   };
@@ -47,7 +49,7 @@
   function buildCharts(signals) {
     const host = $("charts");
     host.textContent = "";
-    state.values = signals.map(() => []);
+    state.trend = window.rtctlTrendData(signals.length);
     state.charts = signals.map((signal, i) => {
       const box = element("div", {class: "chart", id: `chart-${signalId(signal)}`});
       const unit = signal.names.length ? "" : ` [${signal.unit}]`;
@@ -92,44 +94,23 @@
     if (!paused) drawTrends();
   }
 
-  function firstIndexAtOrAfter(array, value) {
-    let low = 0, high = array.length;
-    while (low < high) {
-      const mid = (low + high) >> 1;
-      if (array[mid] < value) low = mid + 1; else high = mid;
-    }
-    return low;
-  }
+  // the rows kept: the history, and while paused every row since (the zoomed range stays)
+  const span = () => (state.paused ? Infinity : state.historyS);
 
-  function addSamples(samples) {
-    const n = samples.t.length;
-    for (let k = 0; k < n; k++) state.t.push(samples.t[k]);
-    samples.values.forEach((column, i) => { for (let k = 0; k < n; k++) state.values[i].push(column[k]); });
-    const t = state.t;
-    if (t.length && !state.paused) {
-      const drop = firstIndexAtOrAfter(t, t[t.length - 1] - state.historyS);
-      if (drop > 256) {
-        t.splice(0, drop);
-        for (const column of state.values) column.splice(0, drop);
-      }
-    }
-  }
-
-  // the times of the last trend redraws (performance.now(), ms), for benchmarks/bench_web_frames.py
+  // the times of the last trend redraws (performance.now(), ms) and the data held, for
+  // benchmarks/bench_web_frames.py and tests/web/test_frames.py
   const drawn = [];
-  window.rtctlTrend = {frames: drawn, t: () => state.t};
+  window.rtctlTrend = {frames: drawn, t: () => state.trend.t(), column: (i) => state.trend.column(i)};
 
   function drawTrends() {
-    const t = state.t;
-    if (!t.length) return;
-    const last = t.length - 1;
+    const trend = state.trend;
+    if (!trend.length) return;
     state.session.signals.forEach((signal, i) => {
-      $(`value-${signalId(signal)}`).textContent = shownValue(signal, state.values[i][last]);
+      $(`value-${signalId(signal)}`).textContent = shownValue(signal, trend.latest(i));
     });
     if (state.paused) return;
-    const from = state.windowS > 0 ? firstIndexAtOrAfter(t, t[last] - state.windowS) : 0;
-    const x = t.slice(from);
-    state.charts.forEach((chart, i) => chart.setData([x, state.values[i].slice(from)]));
+    const {x, ys} = trend.window(state.windowS);
+    state.charts.forEach((chart, i) => chart.setData([x, ys[i]]));
     drawn.push(performance.now());
     if (drawn.length > 2000) drawn.splice(0, 1000);
   }
@@ -147,8 +128,8 @@
     if (scale && scale.min !== null && scale.max !== null && scale.min !== undefined) {
       return `?from=${scale.min}&to=${scale.max}`;
     }
-    const t = state.t;
-    return t.length ? `?from=${t[t.length - 1] - state.windowS}&to=${t[t.length - 1]}` : "";
+    const last = state.trend.lastT();
+    return state.trend.length ? `?from=${last - state.windowS}&to=${last}` : "";
   }
 
   // -- latency histogram ----------------------------------------------------------------
@@ -169,7 +150,9 @@
   }
 
   function drawHistogram(latency) {
-    if (!latency || !latency.counts || !latency.count) return;
+    // recomputed twice a second (hub.LATENCY_INTERVAL): redrawn only when its count of cycles changed
+    if (!latency || !latency.counts || !latency.count || latency.count === state.histogramCount) return;
+    state.histogramCount = latency.count;
     const first = latency.counts.findIndex((c) => c > 0);
     let last = latency.counts.length - 1;
     while (last > first && latency.counts[last] === 0) last--;
@@ -257,6 +240,9 @@
   }
 
   function showAudit(entries) {
+    const shown = JSON.stringify(entries);
+    if (shown === state.auditShown) return;
+    state.auditShown = shown;
     const list = $("audit");
     list.textContent = "";
     if (!entries.length) {
@@ -390,17 +376,17 @@
     state.messages.push(now);
     while (state.messages.length && state.messages[0] < now - 2000) state.messages.shift();
     $("rate").textContent = `${(state.messages.length / 2).toFixed(0)} updates/s`;
-    if (message.samples) addSamples(message.samples);
-    showStatus(message.status, message.latency);
-    if (message.audit) showAudit(message.audit);
-    if (message.events) showEvents(message.events);
-    if (message.type === "end") {
-      state.ended = true;
-      if (state.events) state.events.close();
-      $("rate").textContent = "run ended";
-      setControls(false);
-      showVerdict(message.status, message.gone);
-    }
+    if (message.samples) state.trend.append(message.samples, span());
+    // the newest of each, shown on the next frame (events come only when they changed: kept until shown)
+    Object.assign(shown, {status: message.status, latency: message.latency, audit: message.audit || shown.audit,
+                          events: message.events || shown.events, trend: shown.trend || Boolean(message.samples)});
+    if (message.type !== "end") { scheduleDraw(); return; }
+    draw();
+    state.ended = true;
+    if (state.events) state.events.close();
+    $("rate").textContent = "run ended";
+    setControls(false);
+    showVerdict(message.status, message.gone);
   }
 
   function showVerdict(status, gone) {
@@ -471,9 +457,19 @@
     $("rate").textContent = "no updates";
   }
 
+  // what the updates since the last frame changed: drawn once, on the next animation frame
+  const shown = {status: null, latency: null, audit: null, events: null, trend: false};
+  function draw() {
+    if (shown.trend) drawTrends();
+    showStatus(shown.status, shown.latency);
+    if (shown.audit) showAudit(shown.audit);
+    if (shown.events) showEvents(shown.events);
+    Object.assign(shown, {events: null, trend: false});
+  }
+
   let frame = 0;
   function scheduleDraw() {
-    if (!frame) frame = requestAnimationFrame(() => { frame = 0; drawTrends(); });
+    if (!frame) frame = requestAnimationFrame(() => { frame = 0; draw(); });
   }
 
   async function start() {
@@ -500,7 +496,7 @@
     buildHistogram();
     buildParams(session.params);
     const snapshot = await (await fetch("/api/history", {cache: "no-store"})).json();
-    addSamples(snapshot.samples);
+    state.trend.replaceJson(snapshot.samples, span());      // shown at once; a live stream's history replaces it
     showStatus(snapshot.status, snapshot.latency);
     showAudit(snapshot.audit);
     showEvents(snapshot.events);
@@ -517,8 +513,14 @@
       const message = JSON.parse(event.data);
       if (message.run && message.run !== session.run) { otherRun(message.run); return; }
       if (message.type === "refused") { refusedSlot(message.reason); return; }
+      if (message.type === "history") {
+        // the trend up to this stream's first update, (re)connected: no hole, no row twice
+        state.trend.replace(message.samples, span());
+        shown.trend = true;
+        scheduleDraw();
+        return;
+      }
       onUpdate(message);
-      scheduleDraw();
     };
     window.addEventListener("resize", () => {
       for (const chart of state.charts) chart.setSize({width: chartWidth(), height: chart.height});
