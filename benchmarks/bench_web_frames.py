@@ -12,9 +12,14 @@ page measures itself over the window, from its own timeline:
 ``long tasks``           the main thread's long tasks (PerformanceObserver
                          ``longtask``, > 50 ms each) as a share of the window;
 ``hole``                 the largest step of scan time in the page's trend
-                         data (``window.rtctlTrend.t()``), ms: a page load that
-                         loses the samples between its history and its stream
-                         leaves one; the trend's own spacing is 1/plot_rate (4 ms).
+                         data (``window.rtctlTrend.t()``), ms (the trend's own
+                         spacing is 1/plot_rate, 4 ms; rows the runtime's feed
+                         dropped under load are holes on the server too);
+``missing``              rows of the server's history (``/api/history``) over the
+                         page's range that the page does not hold: a page load
+                         that loses the rows between its history and its stream;
+``state``                the page's state badge at the end (a run that faulted
+                         under the load sends no more updates: its row says so).
 
 ``--hogs N`` runs N busy processes (``python3 -c 'while 1: pass'``) beside it
 all, ended after.  The issue's goal: p95 gap < 60 ms, long tasks < 10 %.
@@ -52,7 +57,11 @@ FIGURES = """
   const t = window.rtctlTrend.t();
   let hole = 0;
   for (let k = 1; k < t.length; k++) hole = Math.max(hole, t[k] - t[k - 1]);
-  return {frames, busy, span: now - start, hole: hole * 1e3, samples: t.length};
+  const held = new Set(t);
+  return fetch("/api/history").then((r) => r.json()).then((history) => ({
+    frames, busy, span: now - start, hole: hole * 1e3, samples: t.length,
+    missing: history.samples.t.filter((x) => x >= t[0] && x <= t[t.length - 1] && !held.has(x)).length,
+    state: document.getElementById("state").innerText}));
 """
 
 
@@ -93,7 +102,8 @@ def measure(seconds: float, warmup: float, workdir: Path) -> list[dict]:
             gaps = [b - a for a, b in zip(frames, frames[1:])]
             results.append({"frames": len(frames), "p50": percentile(gaps, 0.5), "p95": percentile(gaps, 0.95),
                             "max": max(gaps, default=float("nan")), "long": figures["busy"] / figures["span"],
-                            "hole": figures["hole"], "samples": figures["samples"]})
+                            "hole": figures["hole"], "samples": figures["samples"], "missing": figures["missing"],
+                            "state": figures["state"]})
         return results
     finally:
         driver.quit()
@@ -123,10 +133,11 @@ def main(argv=None) -> int:
     print(f"quanser-rip --web, {PAGES} pages in one headless Chromium, {args.seconds:g} s after {args.warmup:g} s "
           f"warm-up, {args.hogs} CPU hogs; update period {UPDATE_PERIOD * 1e3:g} ms")
     print(f"{'page':<6}{'redraws':>8}{'gap p50':>9}{'p95':>7}{'max':>7}{'p95/period':>12}{'long tasks':>12}"
-          f"{'hole':>8}{'samples':>9}")
+          f"{'hole':>8}{'samples':>9}{'missing':>9}  state")
     for page, r in enumerate(results, 1):
         print(f"{page:<6}{r['frames']:>8}{r['p50']:>7.0f}ms{r['p95']:>5.0f}ms{r['max']:>5.0f}ms"
-              f"{r['p95'] / (UPDATE_PERIOD * 1e3):>12.2f}{100 * r['long']:>11.0f}%{r['hole']:>6.0f}ms{r['samples']:>9}")
+              f"{r['p95'] / (UPDATE_PERIOD * 1e3):>12.2f}{100 * r['long']:>11.0f}%{r['hole']:>6.0f}ms{r['samples']:>9}"
+              f"{r['missing']:>9}  {r['state']}")
     return 0
 
 
