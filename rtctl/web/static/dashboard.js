@@ -9,7 +9,7 @@
   const state = {
     session: null, charts: [], histogram: null, trend: null, paused: false, windowS: 10,
     historyS: 120, ended: false, messages: [], events: null, writable: false, latest: null,
-    lastUpdate: 0, stale: false, leaving: false,
+    lastUpdate: 0, stale: false, leaving: false, auditShown: null, histogramCount: null,
   };
   // no update for this long (and at least 3 refresh intervals): the page says "no data", never "active"
   const STALE_MS = 700;
@@ -240,9 +240,9 @@
   }
 
   function showAudit(entries) {
-    const shown = JSON.stringify(entries);
-    if (shown === state.auditShown) return;
-    state.auditShown = shown;
+    const text = JSON.stringify(entries);
+    if (text === state.auditShown) return;
+    state.auditShown = text;
     const list = $("audit");
     list.textContent = "";
     if (!entries.length) {
