@@ -17,7 +17,7 @@ from rtctl.scan.lifecycle import State
 from tests.hmi.harness import Run, wait_for
 from tests.scan.test_output_safety import DriveLog, Scripted, _run
 from tests.scan.test_output_safety import profile as minimal_profile  # noqa: F401 (a fixture)
-from tests.web.test_dashboard import Page, _dashboard, _FallingProgram
+from tests.web.test_dashboard import Page, _dashboard, _FallingProgram, change_refuse_and_fall
 from tests.web.test_dashboard import profile as web_profile  # noqa: F401 (a fixture)
 
 
@@ -86,11 +86,7 @@ def test_the_dashboards_change_refusal_fault_and_acknowledge_are_in_the_log(web_
     dashboard = _dashboard(web_profile, linger=30.0)
     with Run([recorder, dashboard], profile=web_profile, program=_FallingProgram()) as run:
         page = Page(dashboard)
-        wait_for(lambda: page.http.get("/api/history").json()["status"]["state"] == "active", what="active")
-        assert page.post("/api/params", {"values": {"gain": 3.0}}).status_code == 200
-        assert page.post("/api/params", {"values": {"gain": 60.0}}).status_code == 422
-        wait_for(lambda: run.executor.state is State.FAULT, what="the fault")
-        wait_for(lambda: page.http.get("/api/history").json()["ended"], what="the end")
+        change_refuse_and_fall(page, run)
         fault = next(e for e in page.http.get("/api/history").json()["events"] if e["kind"] == "fault")
         assert page.post("/api/ack", {"id": fault["id"]}).status_code == 200   # while the page lingers
         wait_for(lambda: "acknowledged by" in path.read_text(), what="the acknowledge in the log")

@@ -10,6 +10,7 @@ import sys
 import tempfile
 import time
 import urllib.request
+from contextlib import contextmanager
 from pathlib import Path
 
 CHROMIUM = Path("/usr/bin/chromium")
@@ -105,6 +106,24 @@ class DashboardRun:
                 self.process.wait()
         self.stdout.close()
         self.stderr.close()
+
+
+@contextmanager
+def browser_beside_run(workdir: Path, **run_options):
+    """``(run, driver)``: a headless Chromium and a :class:`DashboardRun` (``run_options``) serving; both ended after.
+
+    The browser starts first: its start-up is the heaviest load on the machine.
+    """
+    user_data = profile_dir()
+    driver = start_browser(user_data)
+    run = DashboardRun(workdir, **run_options)
+    try:
+        wait_until_served(run.url + "api/session", run.process)
+        yield run, driver
+    finally:
+        driver.quit()
+        remove(user_data)
+        run.close()
 
 
 def profile_dir() -> Path:

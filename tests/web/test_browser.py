@@ -32,8 +32,7 @@ import time
 
 import pytest
 
-from tests.web.browser import (OVERRIDE, DashboardRun, browser_missing, profile_dir, remove, screenshot_target,
-                               start_browser, wait_until_served)
+from tests.web.browser import OVERRIDE, browser_beside_run, browser_missing, screenshot_target
 
 pytestmark = pytest.mark.skipif(browser_missing() is not None, reason=str(browser_missing()))
 
@@ -47,16 +46,8 @@ LINGER = 8.0
 
 @pytest.fixture
 def session(tmp_path):
-    user_data = profile_dir()
-    driver = start_browser(user_data)       # first: its start-up is the heaviest load on the machine
-    run = DashboardRun(tmp_path, extra=("--web-linger", f"{LINGER:g}"))
-    try:
-        wait_until_served(run.url + "api/session", run.process)
-        yield run, driver
-    finally:
-        driver.quit()
-        remove(user_data)
-        run.close()
+    with browser_beside_run(tmp_path, extra=("--web-linger", f"{LINGER:g}")) as pair:
+        yield pair
 
 
 def _text(driver, element_id: str) -> str:
@@ -285,16 +276,13 @@ FAULT_LINGER = 20.0
 
 
 def test_an_operator_acknowledges_the_fault_reloads_and_exports(tmp_path):
-    user_data = profile_dir()
     downloads = tmp_path / "downloads"
     downloads.mkdir()
-    driver = start_browser(user_data)
     log = tmp_path / "run.csv"
     override = tmp_path / "fall-override.yaml"
     override.write_text(OVERRIDE.read_text() + FALL)
-    run = DashboardRun(tmp_path, extra=("--web-linger", f"{FAULT_LINGER:g}", "--log", str(log)), override=override)
-    try:
-        wait_until_served(run.url + "api/session", run.process)
+    with browser_beside_run(tmp_path, extra=("--web-linger", f"{FAULT_LINGER:g}", "--log", str(log)),
+                            override=override) as (run, driver):
         wait = _Wait(driver, run)
         driver.get(run.url)
         # the fault: its alarm on top with Acknowledge, the verdict line, the safe outputs
@@ -334,10 +322,6 @@ def test_an_operator_acknowledges_the_fault_reloads_and_exports(tmp_path):
         assert len(table) > 100 and all(len(row) == 5 for row in table)
         assert 5.0 < float(table[-1][0]) < 7.0 and abs(float(table[-1][1])) > 10     # falling, near 6 s
         assert run.process.wait(WAIT + FAULT_LINGER) == 4
-    finally:
-        driver.quit()
-        remove(user_data)
-        run.close()
     # the run's log has the fault and its acknowledge; rtctl report prints both, with who and when
     report = subprocess.run([sys.executable, "-m", "rtctl", "report", str(log), "--no-plots"], capture_output=True,
                             text=True, timeout=120)

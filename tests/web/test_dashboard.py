@@ -427,17 +427,22 @@ def test_the_trend_exports_as_csv_with_units_and_the_run_id(live):
     assert page.http.get("/api/trend.csv", params={"from": "x"}).status_code == 400
 
 
+def change_refuse_and_fall(page: Page, run: Run) -> None:
+    """On a live ``_FallingProgram`` run: one change applied, one refused (422), then its fault and the end."""
+    wait_for(lambda: page.http.get("/api/history").json()["status"]["state"] == "active", what="active")
+    assert page.post("/api/params", {"values": {"gain": 3.0}}).status_code == 200
+    assert page.post("/api/params", {"values": {"gain": 60.0}}).status_code == 422
+    wait_for(lambda: run.executor.state is State.FAULT, what="the fault")
+    wait_for(lambda: page.http.get("/api/history").json()["ended"], what="the end")
+
+
 def test_a_fault_is_an_alarm_an_operator_acknowledges_and_every_event_is_logged(profile):
     """One event list: the change, the refusal, the fault (an alarm) and its audited acknowledge."""
     audit = io.StringIO()
     dashboard = _dashboard(profile, audit=audit, linger=30.0)
     with Run([dashboard], profile=profile, program=_FallingProgram()) as run:
         page = Page(dashboard)
-        wait_for(lambda: page.http.get("/api/history").json()["status"]["state"] == "active", what="active")
-        assert page.post("/api/params", {"values": {"gain": 3.0}}).status_code == 200
-        assert page.post("/api/params", {"values": {"gain": 60.0}}).status_code == 422
-        wait_for(lambda: run.executor.state is State.FAULT, what="the fault")
-        wait_for(lambda: page.http.get("/api/history").json()["ended"], what="the end")
+        change_refuse_and_fall(page, run)
         events = page.http.get("/api/history").json()["events"]
         kinds = [e["kind"] for e in events]
         assert "change" in kinds and "refusal" in kinds and kinds.index("change") < kinds.index("fault")

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from tests.hmi.harness import Run, wait_for
-from tests.web.browser import DashboardRun, browser_missing, profile_dir, remove, start_browser, wait_until_served
+from tests.web.browser import browser_beside_run, browser_missing
 from tests.web.test_dashboard import Page, _dashboard, profile  # noqa: F401  (the fixture)
 
 UPDATES = 5
@@ -68,16 +68,8 @@ def browser_run(tmp_path):
     missing = browser_missing()
     if missing:
         pytest.skip(missing)
-    user_data = profile_dir()
-    driver = start_browser(user_data)
-    run = DashboardRun(tmp_path, duration=120.0)
-    try:
-        wait_until_served(run.url + "api/session", run.process)
-        yield run, driver
-    finally:
-        driver.quit()
-        remove(user_data)
-        run.close()
+    with browser_beside_run(tmp_path, duration=120.0) as pair:
+        yield pair
 
 
 def test_a_page_holds_every_row_of_the_server_from_its_first_frame_on(browser_run):
