@@ -15,6 +15,7 @@ import socket
 import struct
 import subprocess
 import sys
+import threading
 from multiprocessing.connection import Connection
 from typing import Any
 
@@ -44,6 +45,8 @@ class ChildProcess:
         self.send_timeout = send_timeout
         self.process: subprocess.Popen | None = None
         self.conn: Connection | None = None
+        #: one kill at a time: the run's stop and an operator's (or a test's) kill may come together
+        self._killing = threading.Lock()
 
     @property
     def running(self) -> bool:
@@ -79,27 +82,32 @@ class ChildProcess:
 
     def finish(self, wait: float = 5.0) -> None:
         """Give a child that was asked to stop ``wait`` s to exit, then :meth:`kill` it (idempotent)."""
-        if self.process is not None:
+        process = self.process  # one read: a kill from another thread may clear it meanwhile
+        if process is not None:
             try:
-                self.process.wait(wait)
+                process.wait(wait)
             except subprocess.TimeoutExpired:
                 pass
         self.kill()
 
     def kill(self) -> None:
-        """Terminate the child (SIGKILL if it does not end in 2 s: a stopped or hung one), close the pair."""
-        if self.process is not None:
-            if self.process.poll() is None:
-                self.process.terminate()
-                try:
-                    self.process.wait(2.0)
-                except subprocess.TimeoutExpired:
-                    self.process.kill()
-                    self.process.wait(5.0)
-            self.process = None
-        if self.conn is not None:
-            self.conn.close()
-            self.conn = None
+        """Terminate the child (SIGKILL if it does not end in 2 s: a stopped or hung one), close the pair.
+
+        Idempotent and safe from two threads at once (the second waits, then finds nothing left to do).
+        """
+        with self._killing:
+            if self.process is not None:
+                if self.process.poll() is None:
+                    self.process.terminate()
+                    try:
+                        self.process.wait(2.0)
+                    except subprocess.TimeoutExpired:
+                        self.process.kill()
+                        self.process.wait(5.0)
+                self.process = None
+            if self.conn is not None:
+                self.conn.close()
+                self.conn = None
 
 
 def child_setup(argv: list[str], niceness: int) -> tuple[Connection, Any] | None:
