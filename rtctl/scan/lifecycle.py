@@ -150,7 +150,7 @@ class Mailbox:
     def _ramp(self, request: ParameterChange, name: str, present: float, target: float) -> tuple[Ramp, float]:
         """The ramp of ``name`` from ``present`` to ``target`` at max_step per second, noted in ``request``."""
         rate, register, unit, _ = self.max_steps[name]
-        shown = "" if unit == "1" else f" {unit}"
+        shown = _suffix(unit)
         request.ramping.append(f"{register}: ramping from {present:g} to {target:g}{shown} at {rate:g}{shown}/s")
         return Ramp(rate, initial=present, name=f"{register} ramp"), target
 
@@ -161,7 +161,12 @@ class Mailbox:
             if limit[3] and value == value:
                 return True
             max_step, register, unit, _ = limit
-            unit = "" if unit == "1" else f" {unit}"
+            unit = _suffix(unit)
             raise ConfigError(f"{register}: a step of {value - present:+g}{unit} (from {present:g} to {value:g}) is "
                               f"larger than its max_step {max_step:g}{unit}; write it in smaller steps")
         return False
+
+
+def _suffix(unit: str) -> str:
+    """`` UNIT`` after a number in a message; nothing for a dimensionless ("1") value."""
+    return "" if unit == "1" else f" {unit}"
