@@ -136,23 +136,61 @@ class CTUD(_Counter):
         self._qu = self.cv >= self.preset_value
 
     def update(self, cu: bool, cd: bool, r: bool = False, ld: bool = False) -> bool:
-        """One scan with inputs CU, CD, R, LD; returns QU (CV >= PV); QD (CV <= 0) is :attr:`qd`."""
-        last_cu, last_cd = self._cu, self._cd
-        if cu is last_cu and cd is last_cd and not (r or ld):  # no input changed: nothing to count
-            return self._qu
-        self._cu, self._cd = cu, cd
-        if r:
-            self.cv = 0
-        elif ld:
-            self.cv = self.preset_value
-        elif cu and not last_cu:                      # CU rising: count up, unless CD rose too or at the top
-            if (cd and not last_cd) or self.cv >= self.cv_max:
+        """One scan with inputs CU, CD, R, LD; returns QU (CV >= PV); QD (CV <= 0) is :attr:`qd`.
+
+        Written as nested branches on CU then on the memories, so that a scan reads and writes each
+        memory at most once (the worst case, an edge every scan, is the one a benchmark times).
+        """
+        if r or ld:
+            return self._reset_or_load(cu, cd, r)
+        if cu:
+            if self._cu:                          # CU held: only CD can count
+                if not cd:
+                    if self._cd:
+                        self._cd = False
+                    return self._qu
+                if self._cd:
+                    return self._qu
+                self._cd = True                   # CD rising alone: count down
+                cv = self.cv
+                if cv > self.cv_min:
+                    self.cv = cv = cv - 1
+                    self._qu = qu = cv >= self.preset_value
+                    return qu
                 return self._qu
-            self.cv += 1
-        elif cd and not last_cd and self.cv > self.cv_min:
-            self.cv -= 1
-        else:
+            self._cu = True                       # CU rising
+            if cd:
+                if not self._cd:                  # CD rose too: no count
+                    self._cd = True
+                    return self._qu
+            elif self._cd:
+                self._cd = False
+            cv = self.cv
+            if cv < self.cv_max:
+                self.cv = cv = cv + 1
+                self._qu = qu = cv >= self.preset_value
+                return qu
             return self._qu
+        if self._cu:
+            self._cu = False
+        if cd:
+            if self._cd:
+                return self._qu
+            self._cd = True                       # CD rising: count down
+            cv = self.cv
+            if cv > self.cv_min:
+                self.cv = cv = cv - 1
+                self._qu = qu = cv >= self.preset_value
+                return qu
+            return self._qu
+        if self._cd:
+            self._cd = False
+        return self._qu
+
+    def _reset_or_load(self, cu: bool, cd: bool, r: bool) -> bool:
+        """R (CV := 0) or else LD (CV := PV); the count inputs' edges are taken, not counted."""
+        self._cu, self._cd = cu, cd
+        self.cv = 0 if r else self.preset_value
         self._qu = qu = self.cv >= self.preset_value
         return qu
 
