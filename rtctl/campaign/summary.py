@@ -64,6 +64,8 @@ def table(campaign: Campaign, rows: list[dict], spec_path: str, worst: int = 3) 
         lines.append(f"{controller:<20} {len(mine):>7} {good:>8} {100.0 * good / len(mine):>6.1f}% {failed:>7} "
                      f"{format_value(balance, float(np.median(rms)) if rms else None):>26} "
                      f"{(f'{np.median(fell):.3f} s' if fell else '-'):>15}")
+    if not worst:
+        return "\n".join(lines)
     params = [s.target for s in campaign.sweeps]
     lines += ["", "worst cases (rerun one with the command under it):"]
     for controller in campaign.controllers:

@@ -62,6 +62,9 @@ def test_campaign_summary_figures_and_rerun_of_a_worst_case(rtctl_cmd, tmp_path)
             assert row[name] is None or (isinstance(row[name], float) and math.isnan(row[name])), name
         else:
             assert value == row[name], name
+    again = rtctl(rtctl_cmd, "campaign", "cart.yaml", "--inline", "--worst", "0", cwd=tmp_path)
+    assert again.returncode == 0, again.stderr
+    assert "success" in again.stdout and "worst cases" not in again.stdout and "rtctl sim" not in again.stdout
 
 
 def _as_typed_at_a_terminal() -> None:
