@@ -56,6 +56,7 @@ class SettleVerdict:
 
     def __init__(self, watch, unit: str = "1", period: float = 0.0) -> None:
         self.watch = watch
+        self.executor = None
         self.unit = unit
         self.period = period
         self.constant = not isinstance(watch.setpoint, str)
@@ -95,6 +96,7 @@ class SettleVerdict:
 
     # -- housekeeper interface (scan thread) -------------------------------------------
     def start(self, executor) -> None:
+        self.executor = executor
         self.bind(executor.image, executor.program)
 
     def on_cycle(self, n: int, t: float, image, program) -> None:
@@ -103,7 +105,11 @@ class SettleVerdict:
         self.update(t, values[index], reference[at])
 
     def stop(self) -> None:
-        pass
+        """Take the scan the program faulted in (no ``on_cycle`` saw it), then let go of the executor."""
+        executor = self.executor
+        if executor is not None and executor.fault_inputs_read:
+            self.on_cycle(executor.cycle, executor.t, executor.image, executor.program)
+        self.executor = None
 
     def update(self, t: float, y: float, setpoint: float) -> None:
         """One sample: the signal ``y`` and its set-point at scan time ``t`` (s), SI."""

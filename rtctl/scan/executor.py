@@ -27,6 +27,14 @@ delivers NaN or +-inf (raw or scaled) is a bad input of kind ``NON_FINITE``.
 Defence in depth: a program output that is NaN or +-inf is the fault
 :data:`NON_FINITE_OUTPUT` (the safe outputs are written); the output stage
 clamps every value it writes, safe values included, to the channel's limits.
+A fault breaks out of the cycle before the housekeepers' ``on_cycle``.  When
+the program faulted (its fault reason or a non-finite output), that scan had
+read and scaled good inputs: ``fault_inputs_read`` is set, and the image still
+holds them, so a housekeeper that judges the measurements (the verdicts, the
+recorded run of :mod:`rtctl.scan.session`) takes that last sample in its
+``stop`` (the data logger's last row holds it too).  A fault of the I/O, the
+watchdog or an exception leaves it False: no new measurement, or one the
+housekeepers already saw.
 Each cycle leaves what it sent in ``cycle_status`` (:class:`CycleStatus`),
 ``cycle_io`` (the :class:`Status` of a bad read or write, 0 when both were OK)
 and ``overrun_slots`` (release slots skipped before it because the previous
@@ -113,6 +121,8 @@ class Executor:
         #: SI outputs after limits, as last sent (the safe values after a stop)
         self.applied = [0.0] * len(image.outputs)
         self.fault_reason: str | None = None
+        #: the program faulted in a scan whose good inputs are still in the image and no housekeeper saw
+        self.fault_inputs_read = False
         self.stop_reason: str | None = None
         self.realtime_applied: list[str] = []
         self.cycle = 0
@@ -229,10 +239,12 @@ class Executor:
                     stats.program.add(self.last_program_ns)
                     if reason is not None:
                         self._fault(t, reason)
+                        self.fault_inputs_read = True
                         break
                     check = sum(outputs)
                     if check - check and _non_finite(outputs):
                         self._fault(t, _non_finite_output(image))
+                        self.fault_inputs_read = True
                         break
                     # 4. limits, scale to raw
                     limit_outputs(t, dt, outputs, applied, raw_outputs)

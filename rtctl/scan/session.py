@@ -72,7 +72,10 @@ class SimulationResult:
 class Recorder:
     """Housekeeper that appends every cycle's values to flat arrays (no per-cycle allocation of containers).
 
-    Used by :func:`simulate` and by :mod:`rtctl.testing` (whose sessions read the run so far).
+    Used by :func:`simulate` and by :mod:`rtctl.testing` (whose sessions read the run so far).  A run the
+    program faulted ends with the faulting scan's row (see ``fault_inputs_read`` of
+    :class:`~rtctl.scan.executor.Executor`): its inputs and plant state, the program's outputs, the safe
+    outputs applied.
     """
 
     def __init__(self, transport: SimTransport) -> None:
@@ -98,6 +101,10 @@ class Recorder:
         self.compute.append(self.executor.last_program_ns * 1e-9)
 
     def stop(self) -> None:
+        executor = self.executor
+        if executor is not None and executor.fault_inputs_read:
+            # the scan the program faulted in: its inputs and plant state, the safe outputs written at the stop
+            self.on_cycle(executor.cycle, executor.t, executor.image, executor.program)
         # the executor holds this recorder: without this the two are a reference cycle, and a finished run's
         # executor (~10 MB of timing histograms) waits for the garbage collector, which with the few Python
         # objects a run makes came late: a campaign worker grew by that much per trial

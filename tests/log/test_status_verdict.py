@@ -89,7 +89,7 @@ def test_verdict_catch_balance_fall_and_never():
     # swings through the region once (a pass, not yet the catch), then is caught at 2.0 s and stays
     samples = [(0.0, 180, 0.0), (0.5, 20, 0.05), (0.6, 40, 0.06), (2.0, 25, 0.01), (3.0, 2, -0.08), (4.0, 1, 0.02)]
     result, text = _verdict(samples)
-    assert result["outcome"] == "balanced" and result["caught_at_s"] == 2.0
+    assert result["outcome"] == "balanced" and result["last_catch_s"] == 2.0 and result["falls"] == 0
     assert result["balanced_s"] == pytest.approx(2.01)
     assert result["max_angle_rad"] == pytest.approx(math.radians(25)) and result["max_position"] == 0.08
     assert text.startswith("balanced for 2.01 s (caught at 2.00 s") and "|x| 80.0 mm" in text
