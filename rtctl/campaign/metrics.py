@@ -15,15 +15,22 @@ For every trial:
                      of the simulated scan (link latency longer than the period
                      overruns it; lost samples are bad I/O cycles).
 
-A pendulum (the spec's ``balance:``, or a profile with a ``balance:`` watch) adds:
+A pendulum (the spec's ``balance:``, or a profile with a ``balance:`` watch) adds, from
+:class:`rtctl.log.verdict.BalanceVerdict` run on the balance state (``balance.state``, the
+true plant angle) with ``balance.fall_angle`` as its region (the verdict's definitions of a
+catch, a fall and "balanced for": a catch stays in the band at least its 0.5 s dwell, or
+starts the run, or is cut short by its end; a fall leaves the band after a catch; a fault's
+scan counts):
 
-``balanced``         no fault, the run reached its duration, and the balance state
-                     (``balance.state``, the true plant angle) stayed within
-                     ``balance.fall_angle`` of ``balance.upright`` from the catch on;
-``caught_time``      s, the catch: 0 for a trial that starts inside that band, else
-                     (a swing-up) its first sample inside it (NaN: never caught);
-``fell_time``        s, when it first left that band after the catch or the run
-                     faulted (NaN if balanced; the end of the run if never caught).
+``balanced``         no fault, the run reached its duration, caught, and no fall;
+``caught_time``      s, the first catch: 0 for a trial that starts inside the band, else (a
+                     swing-up) the entry of its first catch (NaN: never caught);
+``last_catch_time``  s, the entry of the last catch (NaN: never caught);
+``falls``            falls (caught, then left the band);
+``balanced_time``    s balanced continuously: from the last catch to the end of the run (or
+                     the fault), or, when the last catch fell, to that fall (0: never caught);
+``fell_time``        s, the first fall; the fault's scan for a run that faulted before any
+                     fall, the end of the run if never caught (NaN if balanced).
 
 Any other loop (a tank level, a motor speed) adds instead:
 
@@ -45,7 +52,9 @@ from typing import Any
 import numpy as np
 
 from rtctl import plugins
+from rtctl.log.verdict import BalanceVerdict
 from rtctl.plant import build
+from rtctl.profile.schema import BalanceWatch
 
 
 def analogue_outputs(profile) -> list:
@@ -61,7 +70,8 @@ def columns(setup) -> dict[str, str]:
     profile = setup.profile
     model = build(profile)
     if setup.balance is not None:
-        out = {"balanced": "bool", "caught_time": "float", "fell_time": "float", "fault": "str"}
+        out = {"balanced": "bool", "caught_time": "float", "last_catch_time": "float", "falls": "int",
+               "balanced_time": "float", "fell_time": "float", "fault": "str"}
     else:
         out = {"completed": "bool", "settled": "bool", "fault": "str"}
         out.update({f"settle_time.{name}": "float" for name, _ in setup.settle})
@@ -150,21 +160,25 @@ def trial_metrics(result, setup, controller: str) -> dict[str, Any]:
 
 
 def _balance(row: dict, result, balance, complete: bool) -> int:
-    """Fill ``caught_time``, ``fell_time`` and ``balanced``; returns the catch's sample index."""
+    """Fill the verdict's columns (see the module docstring); returns the first catch's sample index."""
     t = result.t
-    error = np.abs(wrap(result.states[balance.state] - balance.upright)) if len(t) else np.zeros(0)
-    inside = np.nonzero(error <= balance.fall_angle)[0]
-    catch = int(inside[0]) if len(inside) else len(t)  # 0 for a trial that starts inside the band
-    outside = catch + np.nonzero(error[catch:] > balance.fall_angle)[0]
-    row["caught_time"] = float(t[catch] - t[0]) if catch < len(t) else math.nan
-    if len(outside):
-        row["fell_time"] = float(t[outside[0]])
-    elif not complete or catch == len(t):
+    watch = BalanceWatch(angle=balance.state, upright=balance.upright, region=balance.fall_angle)
+    verdict = BalanceVerdict.of_samples(watch, t, result.states[balance.state], fault=result.fault,
+                                        period=result.profile.scan.period).result()
+    start = float(t[0]) if len(t) else 0.0
+    first, last = verdict["first_catch_s"], verdict["last_catch_s"]
+    row["caught_time"] = math.nan if first is None else first - start
+    row["last_catch_time"] = math.nan if last is None else last - start
+    row["falls"] = verdict["falls"]
+    row["balanced_time"] = verdict["balanced_s"]
+    if verdict["falls"]:
+        row["fell_time"] = verdict["first_fall_s"]
+    elif not complete or first is None:
         row["fell_time"] = float(t[-1]) if len(t) else 0.0
     else:
         row["fell_time"] = math.nan
-    row["balanced"] = bool(complete and catch < len(t) and not len(outside))
-    return catch
+    row["balanced"] = bool(complete and first is not None and not verdict["falls"])
+    return int(np.searchsorted(t, first)) if first is not None else len(t)
 
 
 def _settle(row: dict, result, setup, complete: bool) -> None:

@@ -3,9 +3,13 @@
 import dataclasses
 import math
 
+import pytest
+
 from rtctl.campaign import runner
 from rtctl.campaign.spec import load_campaign
 from rtctl.campaign.trials import expand
+from rtctl.log.verdict import BalanceVerdict
+from rtctl.profile.schema import BalanceWatch
 from rtctl.scan.runtime import build_program
 
 from .conftest import TIMING
@@ -56,14 +60,53 @@ def test_the_program_runs_on_the_perturbed_plant_but_is_designed_on_the_nominal_
 
 
 def test_a_swing_up_trial_is_judged_from_its_catch(tmp_path):
-    """cp1h-cart from hanging: caught_time is the first sample in the band; balanced and RMS count from there."""
+    """cp1h-cart from hanging: caught_time is the first catch; balanced and RMS count from there."""
     spec = tmp_path / "swing.yaml"
     spec.write_text("name: swing\nprofile: cp1h-cart\ncontrollers: [default]\nduration: 8 s\ntrials: 1\nseed: 0\n"
                     "parameters:\n  initial.pendulum_angle: {value: 180 deg}\n")
     row = runner.run_trial(expand(load_campaign(str(spec)))[0])
     assert row["status"] == "ok", row["reason"]
     assert 1.0 < row["caught_time"] < 6.0 and row["balanced"] and math.isnan(row["fell_time"])
+    assert row["falls"] == 0 and row["last_catch_time"] == row["caught_time"]
     assert row["rms.pendulum_angle"] < math.radians(5)           # from the catch on, not the swing-up's ~50 deg
     spec.write_text(spec.read_text().replace("duration: 8 s", "duration: 1 s"))   # ends before the catch
     row = runner.run_trial(expand(load_campaign(str(spec)))[0])
     assert math.isnan(row["caught_time"]) and not row["balanced"] and row["fell_time"] > 0.9
+
+
+def _pushed(tmp_path, rate: float, duration: float):
+    """A cp1h-cart trial balanced at rest, then started at ``rate`` rad/s: (its row, its recorded run)."""
+    spec = tmp_path / "push.yaml"
+    spec.write_text(f"name: push\nprofile: cp1h-cart\ncontrollers: [default]\nduration: {duration:g} s\ntrials: 1\n"
+                    f"seed: 0\nparameters:\n  initial.pendulum_angle: {{value: 0 deg}}\n"
+                    f"  initial.pendulum_rate: {{value: {rate:g}}}\n")
+    trial = expand(load_campaign(str(spec)))[0]
+    row = runner.run_trial(trial)
+    assert row["status"] == "ok", row["reason"]
+    return row, runner.simulate_trial(trial)
+
+
+def _verdict_of(result):
+    watch = BalanceWatch(angle="pendulum_angle", upright=0.0, region=math.radians(30.0))
+    return BalanceVerdict.of_samples(watch, result.t, result.states["pendulum_angle"], fault=result.fault,
+                                     period=result.profile.scan.period).result()
+
+
+def test_a_fall_and_a_catch_again_are_the_verdicts_on_the_true_angle(tmp_path):
+    """3 rad/s: the rod goes once round and is caught again; the row counts the fall and both catches."""
+    row, result = _pushed(tmp_path, 3.0, 4.0)
+    verdict = _verdict_of(result)
+    assert verdict["outcome"] == "balanced" and verdict["falls"] == 1
+    assert row["falls"] == 1 and not row["balanced"] and row["caught_time"] == 0.0
+    assert row["last_catch_time"] == verdict["last_catch_s"] and 1.3 < row["last_catch_time"] < 1.8
+    assert row["fell_time"] == verdict["first_fall_s"] and 0.8 < row["fell_time"] < 1.2
+    assert row["balanced_time"] == verdict["balanced_s"] == 4.0 - verdict["last_catch_s"]
+
+
+def test_a_fault_ends_the_balance_in_its_own_scan(tmp_path):
+    """4 rad/s: the travel guard stops the run; fell_time is the fault's scan, the last of the recorded run."""
+    row, result = _pushed(tmp_path, 4.0, 3.0)
+    assert row["fault"] and "travel guard" in row["fault"] and not row["balanced"] and row["falls"] == 0
+    assert row["fell_time"] == result.t[-1] == _verdict_of(result)["end_s"]
+    assert result.t[-1] - result.t[-2] == pytest.approx(result.profile.scan.period)   # a scan, not the stop
+    assert row["balanced_time"] == result.t[-1]         # caught at 0, balanced to the fault's scan
