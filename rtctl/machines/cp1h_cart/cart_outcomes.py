@@ -1,16 +1,24 @@
 """Measured outcomes of cp1h-cart's default flow: swing-up and hold, push recovery, robustness, the gear sweep.
 
+Falls, catches and what ended a run are the end-of-run verdict's
+(:class:`rtctl.log.verdict.BalanceVerdict` on the profile's ``balance:`` watch: a
+catch stays 0.5 s within 30°, a fall leaves after a catch, the fault's scan
+counts); a travel fault is named by :func:`travel_cause`: the rail, the travel
+guard's stop or the profile's travel limit.  "To the region" is the flow's
+zoning (its first report of the inverted region, as seed 000's 3.9 s).
+
 ``hold``
     From hanging at rest: time to the inverted region, largest |x| on the
     way, then the 60 s after the catch has settled (from 5 s after the first
-    entry): largest |θ| and |x|, region left or not, fault.  Targets (issue
+    entry): largest |θ| and |x|, falls, fault.  Targets (issue
     11): in the region within 10 s without reaching the travel limit, then
-    |θ| < 5° and |x| < 80 % of the travel for 60 s.
+    |θ| < 5° and |x| < 80 % of the travel for 60 s, no fall.
 ``push``
     Balanced at rest in the centre, then a push on the pendulum: an angular
     impulse that starts it at θ̇0 (the table gives θ̇0 and the impulse J·θ̇0,
     N·m·s); recovered (back within 1° and inside the travel, no fall) or not,
-    largest |θ| and |x|, time to settle within 1°.
+    largest |θ| and |x|, time to settle within 1°, and what happened: the
+    fall and the catch again, or the travel cause.
 ``robustness``
     ``hold`` (20 s) on plants changed one thing at a time: pendulum mass and
     length ±20 % (a uniform rod: centre of mass and inertia follow the
@@ -31,10 +39,13 @@ from typing import Any
 
 import numpy as np
 
-from rtctl.control.program import Program
+from rtctl.blocks.travel_guard import TRAVEL_GUARD
 from rtctl.blocks.zoning import INVERTED
+from rtctl.control.program import Program
 from rtctl.image import ProcessImage
+from rtctl.log.verdict import BalanceVerdict
 from rtctl.machine import ExperimentResult, SimOptions
+from rtctl.machines.cp1h_cart.plc_inputs import TRAVEL_LIMIT
 from rtctl.profile.schema import Profile
 from rtctl.scan.runtime import build_program
 from rtctl.scan.session import SimulationResult, simulate
@@ -64,13 +75,37 @@ def with_noise(profile: Profile, channel: str, sigma: float) -> Profile:
     return dataclasses.replace(profile, io=dataclasses.replace(profile.io, inputs=inputs))
 
 
+def travel_cause(result: SimulationResult) -> str | None:
+    """What stopped the cart at the travel, from its true position (mm) and the fault; None for any other end.
+
+    ``hit the rail`` (the plant reached its end stops, ``travel_half_range``),
+    ``guard stop at N mm`` (the travel guard braked it to a stop: N the cart's
+    position in the fault's scan) or ``travel limit at N mm`` (the measured
+    position reached the flow's ``travel_limit``: N that measurement).
+    """
+    x = result.states.get("cart_position")
+    if x is None or not len(x):
+        return None
+    rail = getattr(result.profile.plant.params, "travel_half_range", math.inf)
+    if float(np.abs(x).max()) >= rail * (1.0 - 1e-9):
+        return "hit the rail"
+    if result.fault == TRAVEL_GUARD:
+        return f"guard stop at {1e3 * abs(float(x[-1])):.0f} mm"
+    if result.fault == TRAVEL_LIMIT:
+        return f"travel limit at {1e3 * abs(float(result.inputs['cart_position'][-1])):.0f} mm"
+    return None
+
+
 def hold_outcome(result: SimulationResult, travel: float, settle: float = SETTLE) -> dict[str, Any]:
     """Swing-up time, and what the run did after the catch settled (from ``settle`` s after the first entry)."""
     t, region = result.t, result.trace["region"]
     angle, x = _wrapped(result.states["pendulum_angle"]), np.abs(result.states["cart_position"])
     inside = np.nonzero(region == INVERTED)[0]
-    out: dict[str, Any] = {"fault": result.fault, "duration": float(t[-1] - t[0]) if len(t) else 0.0,
-                           "max_cart_mm": float(1e3 * x.max()) if len(x) else 0.0}
+    verdict = BalanceVerdict.of_run(result.profile, result)
+    out: dict[str, Any] = {"fault": result.fault, "cause": travel_cause(result) or result.fault,
+                           "duration": float(t[-1] - t[0]) if len(t) else 0.0,
+                           "max_cart_mm": float(1e3 * x.max()) if len(x) else 0.0,
+                           "falls": verdict.falls if verdict is not None else 0, "fell": _fell(verdict)}
     if len(inside) == 0:
         out.update(time=None, balanced=False)
         return out
@@ -78,14 +113,13 @@ def hold_outcome(result: SimulationResult, travel: float, settle: float = SETTLE
     out["time"] = float(t[first] - t[0])
     out["swing_cart_mm"] = float(1e3 * x[:first + 1].max())
     after = t >= t[first] + settle
-    out["left_region"] = bool(np.any(region[first:] != INVERTED))
     if after.any():
         out["held_s"] = float(t[after][-1] - t[after][0])
         out["hold_max_angle_deg"] = float(np.degrees(angle[after].max()))
         out["hold_max_cart_mm"] = float(1e3 * x[after].max())
     else:
         out.update(held_s=0.0, hold_max_angle_deg=math.nan, hold_max_cart_mm=math.nan)
-    out["balanced"] = bool(result.fault is None and not out["left_region"] and after.any()
+    out["balanced"] = bool(result.fault is None and not out["falls"] and after.any()
                            and out["hold_max_angle_deg"] < 5.0 and out["hold_max_cart_mm"] < 800.0 * travel)
     return out
 
@@ -108,12 +142,12 @@ def hold(profile: Profile, controllers: list[str] | None, options: SimOptions) -
         time = "-" if o["time"] is None else f"{o['time']:.2f} s"
         rows.append(f"{name:<16} {time:>9} {o.get('swing_cart_mm', math.nan):>9.0f} {o.get('held_s', 0.0):>8.1f} "
                     f"{o.get('hold_max_angle_deg', math.nan):>10.2f} {o.get('hold_max_cart_mm', math.nan):>10.0f} "
-                    f"{'yes' if o.get('left_region') else 'no':>6}  {o['fault'] or '-'}")
+                    f"{o['falls']:>6}  {o['cause'] or '-'}")
     header = (f"{'controller':<16} {'to region':>9} {'|x| swing':>9} {'held s':>8} {'max|θ| deg':>10} "
-              f"{'max|x| mm':>10} {'fell':>6}  fault")
+              f"{'max|x| mm':>10} {'falls':>6}  fault")
     note = (f"targets: region within 10 s (seed 3.9 s) without the travel limit; then max|θ| < 5 deg and "
             f"max|x| < {800 * travel:.0f} mm (80 % of the travel) for {HOLD:g} s, measured from {SETTLE:g} s "
-            "after the first entry")
+            "after the first entry, and no fall")
     return ExperimentResult(title=f"cp1h-cart swing-up and hold from hanging at rest, {duration:g} s, seed {options.seed}",
                             text="\n".join([header, *rows, "", note]), data={"runs": data}, ok=True, series=series)
 
@@ -131,21 +165,30 @@ def push(profile: Profile, controllers: list[str] | None, options: SimOptions) -
         result = simulate(profile, name, duration=duration, seed=options.seed,
                           initial={"pendulum_angle": 0.0, "cart_position": 0.0, "pendulum_rate": rate})
         angle, x, t = _wrapped(result.states["pendulum_angle"]), np.abs(result.states["cart_position"]), result.t
-        fell = bool(np.any(result.trace["region"] != INVERTED)) if "region" in result.trace else False
+        verdict = BalanceVerdict.of_run(profile, result)
+        falls = verdict.falls if verdict is not None else 0
         outside = np.nonzero(angle > math.radians(1.0))[0]
         settled = float(t[outside[-1]] - t[0]) if len(outside) else 0.0
-        recovered = result.fault is None and not fell and angle[-1] < math.radians(1.0) and x.max() < travel
-        o = {"rate": rate, "impulse": inertia * rate, "recovered": recovered, "fault": result.fault, "fell": fell,
+        recovered = result.fault is None and not falls and angle[-1] < math.radians(1.0) and x.max() < travel
+        o = {"rate": rate, "impulse": inertia * rate, "recovered": recovered, "fault": result.fault, "falls": falls,
              "max_angle_deg": float(np.degrees(angle.max())), "max_cart_mm": float(1e3 * x.max()),
-             "settle_s": settled}
+             "settle_s": settled, "cause": travel_cause(result) or result.fault or _fell(verdict)}
         data[f"{rate:g}"], series[f"{rate:g} rad/s"] = o, result
         rows.append(f"{rate:>7.1f} {1e3 * o['impulse']:>10.2f} {'yes' if recovered else 'NO':>9} "
-                    f"{o['max_angle_deg']:>10.1f} {o['max_cart_mm']:>10.0f} {settled:>9.2f}  "
-                    f"{result.fault or ('left the region' if fell else '-')}")
+                    f"{o['max_angle_deg']:>10.1f} {o['max_cart_mm']:>10.0f} {settled:>9.2f}  {o['cause'] or '-'}")
     header = f"{'θ̇0 rad/s':>9} {'J θ̇0 mN m s':>12} {'recovered':>9} {'max|θ| deg':>10} {'max|x| mm':>10} {'settle s':>9}"
     return ExperimentResult(title=f"cp1h-cart push recovery ({name}), balanced at rest then θ̇0, {duration:g} s",
                             text="\n".join([header, *rows]), data={"controller": name, "pushes": data},
                             ok=True, series=series)
+
+
+def _fell(verdict: BalanceVerdict | None) -> str | None:
+    """The verdict's falls in a few words: ``fell at 1.01 s, caught again at 1.53 s (1 fall)``; None without one."""
+    if verdict is None or not verdict.falls:
+        return None
+    r = verdict.result()
+    again = f", caught again at {r['last_catch_s']:.2f} s" if r["outcome"] != "fell" else ", not caught again"
+    return f"fell at {r['fell_at_s']:.2f} s{again} ({r['falls']} fall{'s' if r['falls'] != 1 else ''})"
 
 
 class OutputDelay(Program):
@@ -212,7 +255,7 @@ def robustness(profile: Profile, controllers: list[str] | None, options: SimOpti
         time = "-" if o["time"] is None else f"{o['time']:.2f} s"
         rows.append(f"{label:<32} {time:>9} {o.get('hold_max_angle_deg', math.nan):>10.2f} "
                     f"{o.get('hold_max_cart_mm', math.nan):>10.0f} {o['max_cart_mm']:>9.0f} "
-                    f"{'ok' if o['ok'] else 'FAILS':>6}  {o['fault'] or ('fell' if o.get('left_region') else '')}")
+                    f"{'ok' if o['ok'] else 'FAILS':>6}  {o['cause'] or o['fell'] or ''}")
     header = f"{'case':<32} {'to region':>9} {'max|θ| deg':>10} {'max|x| mm':>10} {'all |x|':>9} {'':>6}"
     verdict = "every case swings up and holds" if not failing else "failing: " + ", ".join(failing)
     return ExperimentResult(title=f"cp1h-cart robustness ({name}), from hanging, {duration:g} s each, seed {options.seed}",

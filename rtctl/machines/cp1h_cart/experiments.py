@@ -4,8 +4,12 @@
     From hanging at rest (θ = 180°), the time until the zoning first reports
     the inverted region (seed: 3.9 s, Fig. 6), and what happens next: *held*
     (still inverted at the end), *fell back* (left the inverted region), or
-    *hit the rail* (travel-limit fault).  The profile's default flow and the
-    seed's literal flow (``plc-flow-seed``) run on the profile's plant.
+    what stopped the cart at the travel (:func:`~rtctl.machines.cp1h_cart.cart_outcomes.travel_cause`:
+    *hit the rail*, the end stops; *guard stop at N mm*, the travel guard
+    braked it to a stop; *travel limit at N mm*, the measured position reached
+    the flow's ``travel_limit``), or another fault by its reason.  The fault's
+    scan counts.  The profile's default flow and the seed's literal flow
+    (``plc-flow-seed``) run on the profile's plant.
 
 ``stability-trials``
     The five inverted-region gain sets {Kp, Ti, Td} of eqs. (36)-(37) —
@@ -16,7 +20,10 @@
     inverted region with random initial conditions and sensor noise (seeded,
     reproducible: trial i of every set uses the same draw):
     θ0 ~ U(-5°, 5°), θ̇0 ~ U(-0.2, 0.2) rad/s, x0 ~ U(-50, 50) mm, angle
-    sensor noise σ = 0.05°.  Scores, over ``duration`` (default 10 s):
+    sensor noise σ = 0.05°.  Scores, over ``duration`` (default 10 s), by
+    seed 000's own rule, not the end-of-run verdict's catches and falls (it
+    judges the flow's zoning, |θ| < 45°, and the true angle's amplitude; a
+    trial starts inside the region, so there is no catch to find):
 
     * **S**  — never left the inverted region, no fault, and the angle
       amplitude max|θ| over the last ``window`` s (default 3 s) below 1°;
@@ -39,7 +46,8 @@ from rtctl.campaign.runner import simulate_run
 from rtctl.blocks.zoning import INVERTED
 from rtctl.machine import ExperimentResult, SimOptions
 from rtctl.machines.cp1h_cart import cart_outcomes
-from rtctl.machines.cp1h_cart.cart_outcomes import GEARS, with_noise as _with_noise, with_plant as _with_plant
+from rtctl.machines.cp1h_cart.cart_outcomes import GEARS, travel_cause
+from rtctl.machines.cp1h_cart.cart_outcomes import with_noise as _with_noise, with_plant as _with_plant
 from rtctl.machines.cp1h_cart.plc_flow import with_region_gains
 from rtctl.profile.schema import ControllerConfig, Profile
 from rtctl.scan.session import SimulationResult, simulate
@@ -105,7 +113,7 @@ def swing_up_outcome(result: SimulationResult) -> dict[str, Any]:
                            "max_swing_deg": float(np.degrees(hanging.max())) if len(angle) else 0.0,
                            "max_cart_mm": float(1e3 * np.abs(result.states["cart_position"]).max())}
     if len(inverted) == 0:
-        out.update(time=None, next="hit the rail" if result.fault else "never reached the inverted region")
+        out.update(time=None, next=travel_cause(result) or result.fault or "never reached the inverted region")
         return out
     first = inverted[0]
     out["time"] = float(result.t[first] - result.t[0])
@@ -114,7 +122,7 @@ def swing_up_outcome(result: SimulationResult) -> dict[str, Any]:
         out["next"] = "fell back"
         out["held_for"] = float(result.t[first + int(np.argmax(after != INVERTED))] - result.t[first])
     elif result.fault:
-        out["next"] = "hit the rail" if "travel" in result.fault else result.fault
+        out["next"] = travel_cause(result) or result.fault
         out["held_for"] = float(result.t[-1] - result.t[first])
     else:
         out["next"] = "held"
@@ -180,7 +188,8 @@ def stability_trials(profile: Profile, options: SimOptions, trials: int = 8, win
         cases.append((f"default ({DEFAULT_PROGRAM})", None, profile.controller_config(DEFAULT_PROGRAM)))
     data: dict[str, Any] = {"criteria": {"S": "inverted region throughout, no fault, max|θ| < 1° over the last "
                                               f"{window:g} s", "MS": "inverted throughout, no fault, max|θ| >= 1°",
-                                         "US": "left the inverted region or faulted (travel limit)"},
+                                         "US": "left the inverted region or faulted (travel guard, travel "
+                                               "limit or any other)"},
                             "duration": duration, "trials": trials, "seed": options.seed,
                             "initial": starts, "angle_noise_deg": math.degrees(ANGLE_NOISE), "sets": {}}
     done = 0

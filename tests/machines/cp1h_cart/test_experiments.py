@@ -66,3 +66,35 @@ def test_push_and_robustness_tables(profile):
     assert push.data["pushes"]["1"]["recovered"]
     cases = [label for label, _, _ in cart_outcomes.robustness_cases(profile)]
     assert len(cases) == 9 and "one extra scan of output delay" in cases
+
+
+def _pushed(profile, rate, controller="plc-flow", duration=1.5):
+    from rtctl.scan.session import simulate
+    return simulate(profile, controller, duration=duration,
+                    initial={"pendulum_angle": 0.0, "cart_position": 0.0, "pendulum_rate": rate})
+
+
+def test_a_travel_fault_is_named_by_its_cause_from_the_fault_scan(profile):
+    """The guard's stop, the flow's travel limit and the rail, each with the fault's scan in the run."""
+    import dataclasses
+
+    from rtctl.machines.cp1h_cart.cart_outcomes import travel_cause
+
+    guarded = _pushed(profile, 4.0)
+    x = abs(guarded.states["cart_position"][-1])
+    assert "travel guard" in guarded.fault and travel_cause(guarded) == f"guard stop at {1e3 * x:.0f} mm"
+    assert 0.2 < x < 0.24 and x == abs(guarded.states["cart_position"]).max()     # braked to a stop there
+    unguarded = _pushed(dataclasses.replace(profile, travel=()), 4.0)
+    measured = abs(unguarded.inputs["cart_position"][-1])
+    assert unguarded.fault.startswith("travel limit") and measured >= 0.24        # the scan that tripped it
+    assert travel_cause(unguarded) == f"travel limit at {1e3 * measured:.0f} mm"
+    assert travel_cause(_pushed(profile, 7.0, "lqr-reference")) == "hit the rail"   # no guard: the end stop
+    assert travel_cause(_pushed(profile, 1.0)) is None
+
+
+def test_push_table_tells_the_fall_and_the_catch_again_and_the_guard_stop(profile):
+    from rtctl.machines.cp1h_cart import cart_outcomes
+
+    pushes = cart_outcomes.push(profile, None, SimOptions(duration=3.0)).data["pushes"]
+    assert pushes["3"]["falls"] == 1 and pushes["3"]["cause"].startswith("fell at 1.01 s, caught again at 1.53 s")
+    assert pushes["4"]["cause"].startswith("guard stop at ") and not pushes["4"]["recovered"]

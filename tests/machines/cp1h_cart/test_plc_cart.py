@@ -36,7 +36,7 @@ def test_it_is_the_default_and_its_words_come_from_the_design(profile):
 def test_swings_up_from_hanging_catches_and_balances_inside_the_travel(profile, from_hanging):
     outcome = hold_outcome(from_hanging, profile.plant.params.travel_half_range)
     assert from_hanging.fault is None
-    assert outcome["time"] < 10.0 and not outcome["left_region"]
+    assert outcome["time"] < 10.0 and not outcome["falls"]
     assert outcome["hold_max_angle_deg"] < 5.0
     assert outcome["max_cart_mm"] < 200.0  # 80 % of the travel, swing-up included
     region = from_hanging.trace["region"]
