@@ -86,15 +86,12 @@ class BalanceVerdict:
         self.inside = False
         self.caught = False
         self.entered_at = math.nan
-        self.catches = 0
-        self.falls = 0
-        self.passes = 0
+        #: catches (confirmed), falls and passes so far
+        self.catches = self.falls = self.passes = 0
         #: entry of the first and of the last catch (confirmed), s
-        self.first_catch = math.nan
-        self.last_catch = math.nan
+        self.first_catch = self.last_catch = math.nan
         #: first and last fall, s; how long the stay the last fall ended lasted, s
-        self.first_fall = math.nan
-        self.fell_at = math.nan
+        self.first_fall = self.fell_at = math.nan
         self.fell_after = 0.0
         #: peaks of the present stay (rad, position unit), from its entry and from SETTLE s after it
         self.peak_angle = 0.0
