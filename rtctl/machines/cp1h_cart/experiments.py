@@ -28,8 +28,8 @@
     * **S**  — never left the inverted region, no fault, and the angle
       amplitude max|θ| over the last ``window`` s (default 3 s) below 1°;
     * **MS** — never left the inverted region, no fault, amplitude ≥ 1°;
-    * **US** — left the inverted region (fell) or hit the rail (travel-limit
-      fault) or any other fault.
+    * **US** — left the inverted region (fell) or any fault (the travel
+      guard's stop, the travel limit, the rail ...).
 """
 
 from __future__ import annotations
