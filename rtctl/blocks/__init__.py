@@ -1,4 +1,4 @@
-"""rtctl's function-block library: IEC 61131-3 standard blocks, a complete PID, Omron PID(190), SCL, pulse output.
+"""rtctl's function-block library: IEC 61131-3 standard blocks, a complete PID, Omron PID(190), SCL, pulse output, RLS.
 
 ``from rtctl.blocks import TON`` or ``from rtctl.api import blocks``.  Every
 block is a small class with ``__slots__``, one instance per use, called once
@@ -17,6 +17,7 @@ from rtctl.blocks.calculus import Derivative, Integral
 from rtctl.blocks.counters import CTD, CTU, CTUD
 from rtctl.blocks.edges import F_TRIG, R_TRIG
 from rtctl.blocks.filters import FirstOrderLag, MovingAverage
+from rtctl.blocks.least_squares import LeastSquares
 from rtctl.blocks.limits import Deadband, Hysteresis, Limit, LimitAlarm
 from rtctl.blocks.pid import Pid
 from rtctl.blocks.pid190 import Pid190, Pid190Words, gains_from_words, words_from_gains
@@ -36,8 +37,8 @@ SCL = LinearScale
 
 __all__ = [
     "Block", "BlockSet", "CTD", "CTU", "CTUD", "DEADBAND", "DERIVATIVE", "Deadband", "Derivative", "FirstOrderLag",
-    "F_TRIG", "HYSTERESIS", "Hysteresis", "INTEGRAL", "Integral", "LIMIT", "LIMITALARM", "Limit", "LimitAlarm",
-    "LinearScale", "MAX", "MIN", "MUX", "MovingAverage", "PID", "Pid", "Pid190", "Pid190Words", "PulseScaling",
+    "F_TRIG", "HYSTERESIS", "Hysteresis", "INTEGRAL", "Integral", "LIMIT", "LIMITALARM", "LeastSquares", "Limit",
+    "LimitAlarm", "LinearScale", "MAX", "MIN", "MUX", "MovingAverage", "PID", "Pid", "Pid190", "Pid190Words", "PulseScaling",
     "RAMP", "RS", "R_TRIG", "Ramp", "Range", "SCL", "SEL", "SR", "TOF", "TON", "TP", "TRAVEL_GUARD", "TravelGuard",
     "Zoning", "from_bcd",
     "gains_from_words", "limit", "maximum", "minimum", "mux", "require_binary", "select", "signed_word", "to_bcd",

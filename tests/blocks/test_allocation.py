@@ -12,8 +12,8 @@ import tracemalloc
 import pytest
 
 from rtctl.blocks import (CTD, CTU, CTUD, F_TRIG, RS, SR, TOF, TON, TP, Deadband, Derivative, FirstOrderLag,
-                          Hysteresis, Integral, Limit, LimitAlarm, LinearScale, MovingAverage, Pid, Pid190,
-                          Pid190Words, PulseScaling, R_TRIG, Ramp, Zoning, limit, maximum, minimum, mux, select)
+                          Hysteresis, Integral, LeastSquares, Limit, LimitAlarm, LinearScale, MovingAverage, Pid,
+                          Pid190, Pid190Words, PulseScaling, R_TRIG, Ramp, Zoning, limit, maximum, minimum, mux, select)
 
 SCANS = 10_000
 H = 0.01
@@ -38,6 +38,8 @@ CALLS = {
     "MOVING_AVERAGE": lambda: (MovingAverage(16).update, lambda k: (math.sin(0.01 * k),)),
     "INTEGRAL": lambda: (Integral(1.0, low=-1.0, high=1.0).update, lambda k: (math.sin(0.01 * k), H)),
     "DERIVATIVE": lambda: (Derivative(1.0, 0.02).update, lambda k: (math.sin(0.01 * k), H)),
+    "RLS": lambda: (LeastSquares(1.0, forgetting=0.99, prior_weight=1.0).update,
+                    lambda k: (math.sin(0.01 * k), 2.0 * math.sin(0.01 * k))),
     "PID": lambda: (Pid(gain=2.0, integral_time=0.5, derivative_time=0.05, derivative_filter=10.0, output_low=-1.0,
                         output_high=1.0, anti_windup="back-calculation").update,
                     lambda k: (1.0, math.sin(0.01 * k), H, 0.1)),
