@@ -150,6 +150,10 @@ hmi:
     - {address: 120, name: swing_gain,   source: "param:swing.gain", type: float32, writable: true, minimum: 0, maximum: 10, controllers: [plc-flow]}
     - {address: 122, name: swing_accel,  source: "param:swing.accel_limit", type: float32, unit: m/s^2, writable: true, minimum: 0, maximum: 10, controllers: [plc-flow]}
     - {address: 124, name: swing_target, source: "param:swing.target", type: float32, writable: true, minimum: -20, maximum: 20, controllers: [plc-flow]}
+    # read-only, the identification rung (docs/plc-flow.md): the ω0 the energy rung uses (the profile's pendulum_frequency
+    # until the estimate is trusted), and 1 once it is the rod's own estimate
+    - {address: 16, name: pendulum_frequency, source: "trace:omega0", type: float32, unit: rad/s, controllers: [plc-flow]}
+    - {address: 18, name: omega0_trusted,  source: "trace:omega0_trusted", type: uint16, controllers: [plc-flow]}
 # The braking-distance travel guard of the cart (rtctl/blocks/travel_guard.py, used by plc-flow): it trips when
 # |x| + v*t_r + v^2/(2 a) reaches the limit (v from the encoder's difference per scan, unfiltered: one 4 um count
 # in 10 ms is 0.4 mm/s), brakes the speed command to 0 at a, then faults.  From the drive's 2 m/s that is 70 mm
@@ -180,13 +184,17 @@ controllers:
         proportional_gain: 0.9787
         integral_time: 1.43 s
         operation: forward
-      swing:                        # energy rungs (docs/plc-flow.md): chosen on the nominal plant, see the sweep
+      swing:                        # energy rungs (docs/plc-flow.md): chosen on the nominal rod and lengths 0.8-1.2
         gain: 0.5                   # (m/s^2) per (rad^2/s^2) of missing energy
-        accel_limit: 2 m/s^2
-        centring: 9                 # 1/s^2, cart position on the acceleration
+        accel_limit: 3 m/s^2
+        centring: 16                # 1/s^2, cart position on the acceleration
         damping: 2                  # 1/s, cart speed on the acceleration
         target: 3                   # rad^2/s^2 above the upright energy: arrive with a little to spare
         rate_filter: 10 ms
+      identify:                     # omega0^2 online (docs/plc-flow.md, "The identification rung"): least squares on
+        filter_time: 10 ms          # theta'' = w0^2 (sin theta - cos theta x''/g), phi and y through two 10 ms lags each
+        excitation: 10              # the estimate replaces pendulum_frequency^2 once sum(phi^2) >= 10 ...
+        bounds: [0.5, 2]            # ... and while it is within 0.5-2 x the nominal (rods 0.5-2 x the nominal length)
   plc-flow-seed:
     kind: plc-flow-fig5
     summary: "seed 000 Fig. 5 as printed: zoning |θ| < 45°, PID(190) per region with the seed's gains, pulse + direction"
@@ -227,4 +235,5 @@ status:
   - {source: "input:pendulum_angle", label: θ, display_unit: deg, format: "+6.1f"}
   - {source: "input:cart_position", label: x, display_unit: mm, format: "+5.0f"}
   - {source: "output:pulse_frequency", label: f, display_unit: Hz, format: "+6.0f", negative_when: "output:direction"}   # direction 1 = toward -x
+  - {source: "trace:omega0", label: ω0, display_unit: rad/s, format: "5.2f"}   # plc-flow's identified pendulum frequency
 balance: {angle: pendulum_angle, upright: 0 deg, region: 30 deg, position: cart_position}

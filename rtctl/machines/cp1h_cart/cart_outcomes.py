@@ -44,6 +44,8 @@ SETTLE = 5.0
 HOLD = 60.0
 #: push: initial pendulum rates, rad/s
 PUSHES = (0.5, 1.0, 2.0, 3.0, 4.0, 5.0)
+#: push: a fall with the cart beyond this share of the travel before it is named the rail's
+RAIL_SHARE = 0.9
 #: gear sweep: travel per command pulse, m (40 mm pulley, Pn008 = 10000 ... 20)
 GEARS = (4e-6, 2e-5, 4e-5, 1e-4, 4e-4, 1.37e-3, 2e-3)
 
@@ -138,10 +140,14 @@ def push(profile: Profile, controllers: list[str] | None, options: SimOptions) -
         o = {"rate": rate, "impulse": inertia * rate, "recovered": recovered, "fault": result.fault, "fell": fell,
              "max_angle_deg": float(np.degrees(angle.max())), "max_cart_mm": float(1e3 * x.max()),
              "settle_s": settled}
+        note = result.fault or "-"
+        if fell and result.fault is None:
+            before = x[:int(np.argmax(result.trace["region"] != INVERTED)) + 1].max()
+            note = (f"left the region at the rail ({1e3 * before:.0f} mm of the {1e3 * travel:.0f} mm travel)"
+                    if before >= RAIL_SHARE * travel else "left the region")
         data[f"{rate:g}"], series[f"{rate:g} rad/s"] = o, result
         rows.append(f"{rate:>7.1f} {1e3 * o['impulse']:>10.2f} {'yes' if recovered else 'NO':>9} "
-                    f"{o['max_angle_deg']:>10.1f} {o['max_cart_mm']:>10.0f} {settled:>9.2f}  "
-                    f"{result.fault or ('left the region' if fell else '-')}")
+                    f"{o['max_angle_deg']:>10.1f} {o['max_cart_mm']:>10.0f} {settled:>9.2f}  {note}")
     header = f"{'θ̇0 rad/s':>9} {'J θ̇0 mN m s':>12} {'recovered':>9} {'max|θ| deg':>10} {'max|x| mm':>10} {'settle s':>9}"
     return ExperimentResult(title=f"cp1h-cart push recovery ({name}), balanced at rest then θ̇0, {duration:g} s",
                             text="\n".join([header, *rows]), data={"controller": name, "pushes": data},

@@ -49,6 +49,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 from rtctl.machines.cp1h_cart.energy_pump import EnergyPump
+from rtctl.machines.cp1h_cart.pendulum_frequency import FrequencyRung
 from rtctl.machines.cp1h_cart.set_points import SetPoints
 from rtctl.blocks.limits import Limit
 from rtctl.blocks.pid190 import Pid190, Pid190Words, words_from_gains
@@ -94,6 +95,17 @@ class Swing:
     target: float = number(0.0, doc="energy the pump aims at, rad^2/s^2 (0: just enough to reach upright)")
 
 
+@dataclass(frozen=True)
+class Identify:
+    """The identification rung's constants (see :mod:`rtctl.machines.cp1h_cart.pendulum_frequency`)."""
+
+    filter_time: float = quantity("s", 0.01, minimum=0.0, doc="time constant of each of the two lags on phi and y")
+    excitation: float = number(10.0, minimum=0.0, doc="sum of phi^2 from which the estimate is used")
+    bounds: tuple[float, float] = number((0.5, 2.0), minimum=0.0, exclusive_minimum=True,
+                                         doc="factors on the nominal omega0^2 inside which the estimate is used")
+    gravity: float = quantity("m/s^2", 9.81, minimum=0.0, exclusive_minimum=True, doc="g")
+
+
 @dataclass(frozen=True, kw_only=True)
 class Params:
     angle_input: str = option("pendulum_angle", doc="input channel of the angle sensor (raw word used)")
@@ -105,7 +117,7 @@ class Params:
     travel_per_pulse: float = quantity("m", minimum=0.0, exclusive_minimum=True,
                                        doc="cart travel per command pulse (the drive's gear: pulley / Pn008)")
     pendulum_frequency: float = quantity("rad/s", minimum=0.0, exclusive_minimum=True,
-                                         doc="ω0 = sqrt(m g l / J), for the energy rung")
+                                         doc="nominal ω0 = sqrt(m g l / J): the energy rung's start and fallback")
     boundary: float = quantity("rad", math.pi / 4, minimum=0.0, exclusive_minimum=True,
                                doc="inverted region |θ| below this (seed: 45°)")
     hysteresis: float = quantity("rad", 0.0, minimum=0.0, doc="width of the zoning hysteresis band")
@@ -118,6 +130,7 @@ class Params:
     angle: LoopPid = option(doc="angle PID(190), SV 0° (upright)")
     cart: LoopPid = option(doc="cart-position PID(190), SV 0 m (centre)")
     swing: Swing = option(Swing())
+    identify: Identify = option(Identify())
     positive_direction_bit: int = number(0, minimum=0, maximum=1, doc="direction bit that drives toward +x")
     pulse_output: int = number(0, minimum=0, maximum=3, doc="CP1H pulse output number (0/1: 100 kHz, 2/3: 30 kHz)")
     travel_limit: float | None = quantity("m", 0.24, minimum=0.0, doc="fault when |cart position| reaches this")
@@ -147,7 +160,7 @@ class PlcSwingBalance(BlockSet, Program):
     kind = "plc-flow"
     summary = "seed 000 flow for a finite rail: zoning, swing-up rungs, angle + cart PID(190) summed, pulses"
     trace_names = ("region", "pulse_frequency", "direction", "cart_speed", "energy", "mv_angle", "mv_cart",
-                   "transitions")
+                   "transitions", "omega0", "omega0_trusted")
 
     def __init__(self, params: Params, angle_scale: LinearScale, angle_valid: tuple[float, float],
                  guard: TravelGuard | None = None) -> None:
@@ -182,6 +195,9 @@ class PlcSwingBalance(BlockSet, Program):
         s = params.swing
         self.pump = EnergyPump(params.pendulum_frequency ** 2, s.gain, s.accel_limit, self.speed_max,
                                s.centring, s.damping, s.rate_filter, s.target)
+        ident = params.identify
+        self.frequency_rung = FrequencyRung(params.pendulum_frequency ** 2, ident.gravity, ident.filter_time,
+                                            ident.excitation, ident.bounds, name="plc-flow identify")
         self.zoning = Zoning(params.boundary, params.hysteresis)
         #: online parameters: both PID(190) blocks' words, the swing-up rungs' gain, accel_limit, target,
         #: and both SV words as engineering set points (setpoint.angle in rad, setpoint.cart in m)
@@ -202,6 +218,8 @@ class PlcSwingBalance(BlockSet, Program):
         self.direction = self.forward_bit
         self.region_time = [0.0, 0.0]
         self.zoning.reset()
+        self.frequency_rung.reset()
+        self.pump.omega0_sq = self.frequency_rung.omega0_sq
         self.pump.reset()
         self.input_rung.reset()
         if self.guard is not None:
@@ -238,8 +256,10 @@ class PlcSwingBalance(BlockSet, Program):
             self._pulse_output(image, guard.command)
             return None
         angle = self.angle_scale.update(rung.word)
-        # rung 2: angle rate, zoning
+        # rung 2: ω0² identified, angle rate and energy, zoning
         pump = self.pump
+        identify = self.frequency_rung
+        pump.omega0_sq = identify.update(angle, position, dt)
         pump.observe(angle, dt)
         region = self.zoning.update(angle, t)
         self.region_time[region] += dt
@@ -273,6 +293,8 @@ class PlcSwingBalance(BlockSet, Program):
         trace[5] = angle_pid.mv
         trace[6] = cart_pid.mv
         trace[7] = self.zoning.transitions
+        trace[8] = math.sqrt(identify.omega0_sq)
+        trace[9] = 1.0 if identify.trusted else 0.0
         return None
 
     def _pulse_output(self, image: ProcessImage, speed: float) -> None:

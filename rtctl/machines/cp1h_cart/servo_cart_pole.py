@@ -56,7 +56,7 @@ centred on 0 (±250 mm).  The other reading, rail length minus cart length,
 gives (500 − 300) / 2 = ±100 mm: set ``travel_half_range: 0.1`` for it.  The
 seed does not say which; the default follows issue 2's wording ("the travel
 limits of the 500 mm rail").  The default flow's swing-up from hanging moves
-the cart up to 116 mm: inside ±250 mm, not inside ±100 mm as tuned.
+the cart up to 146 mm: inside ±250 mm, not inside ±100 mm as tuned.
 At an end stop the cart stops inelastically: position clamped, velocity into
 the stop zeroed, and the pendulum keeps its generalised momentum
 ``(I + m l²) θ̇ + m l cosθ ẋ`` across the impact; the measured ``end_stop``
