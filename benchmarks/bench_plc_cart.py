@@ -1,7 +1,7 @@
 """cp1h-cart's default flow per scan (swing-up rungs, zoning, two PID(190), sum, pulses), beside the seed's flow.
 
 Both programs see the same recorded inputs: the angle words and cart
-positions of a simulated 20 s run of the default flow from hanging (2.7 s of
+positions of a simulated 20 s run of the default flow from hanging (1.7 s of
 swing-up, then balance), fed scan by scan in this process, interleaved in
 rounds so host stalls hit both alike.  The seed's literal flow
 (``plc-flow-seed``: one PID(190) per region) is the baseline; the ratio says

@@ -24,7 +24,8 @@ from rtctl.api import ModuleMachine
 #: the profile of this machine (a name on the profile search path)
 PROFILE = "cp1h-cart"
 #: its campaign specs, relative to the checkout
-CAMPAIGNS = ("campaigns/cp1h-cart-mass-length-noise.yaml", "campaigns/cp1h-cart-swing-up.yaml")
+CAMPAIGNS = ("campaigns/cp1h-cart-mass-length-noise.yaml", "campaigns/cp1h-cart-swing-up.yaml",
+             "campaigns/cp1h-cart-swing-up-grid.yaml", "campaigns/cp1h-cart-swing-up-wide.yaml")
 
 
 class Cp1hCart(ModuleMachine):
