@@ -1,5 +1,6 @@
 # cp1h-cart's default controller swinging up from hanging at rest, under ±20 % pendulum mass and length and twice
-# seed 000's sensor noise: the swing-up rungs use the nominal pendulum frequency, so this is where they are tested.
+# seed 000's sensor noise: the identification rung must find each rod's own pendulum frequency (the swing-up rungs
+# start from the nominal one), so this is where they are tested.
 name: cp1h-cart-swing-up
 description: default controller from hanging at rest, pendulum mass and length ±20 %, angle noise 0.1 deg
 profile: cp1h-cart

@@ -54,7 +54,8 @@ class EnergyPump(Block):
     Parameters
     ----------
     omega0_sq
-        ω0² = m g l / J of the pendulum, rad²/s².
+        ω0² = m g l / J of the pendulum, rad²/s² (the working flow sets it every scan from its identification
+        rung, :mod:`rtctl.machines.cp1h_cart.pendulum_frequency`).
     gain
         Pump gain, (m/s²) per (rad²/s²) of missing energy.
     accel_limit

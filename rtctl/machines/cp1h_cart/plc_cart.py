@@ -29,7 +29,9 @@ One scan, rung by rung:
    profile's ``travel`` axis on the cart position, when it has one): once the
    stopping point at the present speed reaches its limit, the speed command is
    braked to 0 at its deceleration (rung 4's pulses) and then the flow faults;
-2. angle-rate rung (every scan, both regions) and zoning;
+2. identification rung (every scan, both regions: the rod's ω0² for the energy
+   rung, :class:`~rtctl.machines.cp1h_cart.pendulum_frequency.FrequencyRung`),
+   angle-rate rung and zoning;
 3. pendulum region: swing-up rungs -> speed register V;
    inverted region: cart PID(190) on the x PV word, angle PID(190) on the θ
    PV word (bumpless on the OFF->ON edge: it starts at the MV that keeps the

@@ -97,7 +97,8 @@ def test_a_rod_cut_20_percent_short_is_swung_up_and_balanced_on_its_own_frequenc
     profile = load_profile("cp1h-cart")
     rod = profile.plant.params
     short = with_plant(profile, pendulum_length=0.8 * rod.pendulum_length,
-                       pendulum_com_distance=0.8 * rod.pendulum_com_distance, pendulum_inertia=0.64 * rod.pendulum_inertia)
+                       pendulum_com_distance=0.8 * rod.pendulum_com_distance,
+                       pendulum_inertia=0.64 * rod.pendulum_inertia)
     result = simulate(short, duration=6.0, initial=HANGING)
     assert result.fault is None and result.trace["region"][-1] == INVERTED
     assert result.trace["transitions"][-1] == 1  # caught once, never fell
