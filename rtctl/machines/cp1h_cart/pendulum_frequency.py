@@ -16,7 +16,7 @@ squares: the rod does not change while it runs).  In the PLC's instructions:
   cart counter, over the scan times (−F, /F): θ̈ and ẍ of the previous scan;
 * φ = SIN θ − COS θ · ẍ / g at that scan (SIN, COS, *F, /F, −F);
 * both φ and y through the same two first-order lags (``filter_time`` each,
-  :class:`~rtctl.blocks.filters.FirstOrderLag`; 10 ms twice ≈ 8 Hz at −3 dB):
+  :class:`~rtctl.blocks.filters.FirstOrderLag`; 10 ms twice, −3 dB at 7.4 Hz on the 10 ms scan):
   filtering both sides of a linear model by one filter keeps it exact, and
   takes the 12-bit angle word's count (1.5 mrad, ±15 rad/s² in one second
   difference at 10 ms) out of the regression;
