@@ -55,6 +55,8 @@ SETTLE = 5.0
 HOLD = 60.0
 #: push: initial pendulum rates, rad/s
 PUSHES = (0.5, 1.0, 2.0, 3.0, 4.0, 5.0)
+#: push: a fall with the cart beyond this share of the travel before it is named the rail's
+RAIL_SHARE = 0.9
 #: gear sweep: travel per command pulse, m (40 mm pulley, Pn008 = 10000 ... 20)
 GEARS = (4e-6, 2e-5, 4e-5, 1e-4, 4e-4, 1.37e-3, 2e-3)
 
@@ -105,7 +107,7 @@ def hold_outcome(result: SimulationResult, travel: float, settle: float = SETTLE
     out: dict[str, Any] = {"fault": result.fault, "cause": travel_cause(result) or result.fault,
                            "duration": float(t[-1] - t[0]) if len(t) else 0.0,
                            "max_cart_mm": float(1e3 * x.max()) if len(x) else 0.0,
-                           "falls": verdict.falls if verdict is not None else 0, "fell": _fell(verdict)}
+                           "falls": verdict.falls if verdict is not None else 0, "fell": _fell(verdict, x, t, travel)}
     if len(inside) == 0:
         out.update(time=None, balanced=False)
         return out
@@ -172,7 +174,7 @@ def push(profile: Profile, controllers: list[str] | None, options: SimOptions) -
         recovered = result.fault is None and not falls and angle[-1] < math.radians(1.0) and x.max() < travel
         o = {"rate": rate, "impulse": inertia * rate, "recovered": recovered, "fault": result.fault, "falls": falls,
              "max_angle_deg": float(np.degrees(angle.max())), "max_cart_mm": float(1e3 * x.max()),
-             "settle_s": settled, "cause": travel_cause(result) or result.fault or _fell(verdict)}
+             "settle_s": settled, "cause": travel_cause(result) or result.fault or _fell(verdict, x, t, travel)}
         data[f"{rate:g}"], series[f"{rate:g} rad/s"] = o, result
         rows.append(f"{rate:>7.1f} {1e3 * o['impulse']:>10.2f} {'yes' if recovered else 'NO':>9} "
                     f"{o['max_angle_deg']:>10.1f} {o['max_cart_mm']:>10.0f} {settled:>9.2f}  {o['cause'] or '-'}")
@@ -182,13 +184,21 @@ def push(profile: Profile, controllers: list[str] | None, options: SimOptions) -
                             ok=True, series=series)
 
 
-def _fell(verdict: BalanceVerdict | None) -> str | None:
-    """The verdict's falls in a few words: ``fell at 1.01 s, caught again at 1.53 s (1 fall)``; None without one."""
+def _fell(verdict: BalanceVerdict | None, x: np.ndarray, t: np.ndarray, travel: float) -> str | None:
+    """The verdict's falls in a few words; None without one.
+
+    ``fell at 1.01 s at the rail (229 mm of the 250 mm travel), caught again at 1.53 s (1 fall)``: "at the
+    rail" when the cart (``x``: |true position|, m, at times ``t``) had come within RAIL_SHARE of the
+    ``travel`` before the first fall.
+    """
     if verdict is None or not verdict.falls:
         return None
     r = verdict.result()
+    before = float(x[t <= r["first_fall_s"]].max()) if r["first_fall_s"] is not None else 0.0
+    rail = (f" at the rail ({1e3 * before:.0f} mm of the {1e3 * travel:.0f} mm travel)"
+            if before >= RAIL_SHARE * travel else "")
     again = f", caught again at {r['last_catch_s']:.2f} s" if r["outcome"] != "fell" else ", not caught again"
-    return f"fell at {r['fell_at_s']:.2f} s{again} ({r['falls']} fall{'s' if r['falls'] != 1 else ''})"
+    return f"fell at {r['fell_at_s']:.2f} s{rail}{again} ({r['falls']} fall{'s' if r['falls'] != 1 else ''})"
 
 
 class OutputDelay(Program):
