@@ -36,8 +36,12 @@ def browser_missing() -> str | None:
     return None
 
 
-def start_browser(profile_dir: Path):
-    """Headless Chromium with a fresh user-data dir, through /usr/bin/chromedriver."""
+def start_browser(profile_dir: Path, new_session: bool = False):
+    """Headless Chromium with a fresh user-data dir, through /usr/bin/chromedriver.
+
+    ``new_session``: chromedriver (and the Chromium it starts) in a process group of its own,
+    ``driver.service.process.pid``, for a caller that must kill them all (a benchmark's interrupt).
+    """
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
 
@@ -46,7 +50,8 @@ def start_browser(profile_dir: Path):
     for flag in CHROMIUM_FLAGS:
         options.add_argument(flag)
     options.add_argument(f"--user-data-dir={profile_dir}")
-    return webdriver.Chrome(service=Service(str(CHROMEDRIVER)), options=options)
+    service = Service(str(CHROMEDRIVER), popen_kw={"start_new_session": True} if new_session else {})
+    return webdriver.Chrome(service=service, options=options)
 
 
 def free_port() -> int:
