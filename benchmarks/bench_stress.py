@@ -244,7 +244,7 @@ def one_round(mode: str, hog_count: int, seconds: float, workdir: Path, pages: i
     return {"mode": mode, "hogs": hog_count, "exit": process.returncode, "state": report["state"], "fault": fault,
             "watchdog": int(fault.startswith("watchdog")), "cycles": stats["cycles"],
             "p99": latency["p99"], "p99.9": latency["p99.9"], "max": latency["max"],
-            "cycle_max": stats["cycle"]["max"], "cpu_max": stats["cpu"]["max"],
+            "cycle_max": stats["cycle"]["max"], "cpu_max": stats["cpu"]["max"], "gc": stats["gc"]["count"],
             "runtime": stats["overruns_runtime"], "host": stats["overruns_host"], "missed": stats["missed_slots"],
             "steal_ms": float("nan") if stolen is None else stolen, "realtime": report["realtime"], "rates": rates,
             "modbus": (poller.reads, poller.failed, poller.error) if poller else None, "stderr": last_error,
@@ -285,7 +285,7 @@ def _round_line(r: dict) -> str:
         extra += f"  modbus {reads} reads, {failed} failed" + (f" ({error})" if failed else "")
     return (f"{r['mode']:<4}{r['hogs']:>2} hogs  p99 {r['p99']:8.1f}  p99.9 {r['p99.9']:8.1f}  max {r['max']:9.1f}  "
             f"cycle max {r['cycle_max']:9.1f} (cpu {r['cpu_max']:7.1f})  overruns {r['runtime']}/{r['host']}  "
-            f"missed {r['missed']}  steal {r['steal_ms']:.0f} ms  cycles {r['cycles']}  {end}{extra}"
+            f"missed {r['missed']}  steal {r['steal_ms']:.0f} ms  gc {r['gc']}  cycles {r['cycles']}  {end}{extra}"
             + (f"  stderr: {r['stderr'][0]}" if r["stderr"] else "") + "".join(f"\n    {s}" for s in r["stalls"]))
 
 
