@@ -19,20 +19,31 @@ page measures itself over the window, from its own timeline:
                          page's range that the page does not hold: a page load
                          that loses the rows between its history and its stream;
 ``state``                the page's state badge at the end (a run that faulted
-                         under the load sends no more updates: its row says so).
+                         under the load sends no more updates: its row says so);
+``main thread``          Chromium's own accounts of the page's main thread over the
+                         window (DevTools ``Performance.getMetrics``: ``TaskDuration``,
+                         and of it ``ScriptDuration``, ``RecalcStyleDuration``,
+                         ``LayoutDuration``; the rest of a task is paint, canvas
+                         raster, compositing, parsing ...), each as a share of the window.
 
 ``--hogs N`` runs N busy processes (``python3 -c 'while 1: pass'``) beside it
-all, ended after.  The issue's goal: p95 gap < 60 ms, long tasks < 10 %.
+all, ended after.  ``--compare REF`` measures the tree of the git commit REF
+(``git archive``: its ``rtctl`` and page, run from a temporary directory) and
+this tree alternated, ``--pairs`` times, each pair with the load average
+beside it.  The issue's goal: p95 gap < 60 ms, long tasks < 10 %.
 
-    python -m benchmarks.bench_web_frames [--seconds 20] [--warmup 5] [--hogs 0]
+    python -m benchmarks.bench_web_frames [--seconds 20] [--warmup 5] [--hogs 0] [--compare REF --pairs 2]
 """
 
 from __future__ import annotations
 
 import argparse
+import io
+import os
 import subprocess
 import sys
 import tempfile
+import tarfile
 import time
 from pathlib import Path
 
@@ -65,19 +76,31 @@ FIGURES = """
 """
 
 
+#: Performance.getMetrics figures kept, s (cumulative per page)
+METRICS = ("TaskDuration", "ScriptDuration", "RecalcStyleDuration", "LayoutDuration")
+
+
+def metrics(driver) -> dict[str, float]:
+    """The current window's cumulative main-thread figures (DevTools Performance domain), s."""
+    answer = driver.execute_cdp_cmd("Performance.getMetrics", {})
+    return {m["name"]: m["value"] for m in answer["metrics"] if m["name"] in METRICS}
+
+
 def percentile(values: list[float], q: float) -> float:
     ordered = sorted(values)
     return ordered[min(len(ordered) - 1, int(q * (len(ordered) - 1) + 0.5))] if ordered else float("nan")
 
 
-def measure(seconds: float, warmup: float, workdir: Path) -> list[dict]:
+def measure(seconds: float, warmup: float, workdir: Path, tree: Path | None = None) -> list[dict]:
+    """Each page's figures over the window; ``tree``: run the ``rtctl`` found there instead of this one."""
     port = free_port()
     url = f"http://127.0.0.1:{port}/"
     command = [sys.executable, "-m", "rtctl", "run", "--profile", "quanser-rip", "--duration",
                f"{warmup + seconds + 60:g}", "--no-status", "--web", f"127.0.0.1:{port}", "--web-linger", "0"]
     user_data = workdir / "chromium"
     driver = start_browser(user_data)
-    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                               cwd=tree, env={**os.environ, "PYTHONPATH": str(tree)} if tree else None)
     try:
         wait_until_served(url + "api/session", process)
         time.sleep(2.0)                     # some history before the first page: a load then has some to show
@@ -86,24 +109,29 @@ def measure(seconds: float, warmup: float, workdir: Path) -> list[dict]:
             if page:
                 driver.switch_to.new_window("window")
             driver.execute_cdp_cmd("Page.addScriptToEvaluateOnNewDocument", {"source": LONG_TASKS})
+            driver.execute_cdp_cmd("Performance.enable", {})
             driver.get(url)
             handles.append(driver.current_window_handle)
         time.sleep(warmup)
-        starts = {}
+        starts, before = {}, {}
         for handle in handles:
             driver.switch_to.window(handle)
             starts[handle] = driver.execute_script("return performance.now();")
+            before[handle] = metrics(driver)
         time.sleep(seconds)
         results = []
         for handle in handles:
             driver.switch_to.window(handle)
+            after = metrics(driver)
             figures = driver.execute_script(FIGURES, starts[handle])
+            window = figures["span"] / 1e3
+            main = {name: (after[name] - before[handle][name]) / window for name in METRICS}
             frames = figures["frames"]
             gaps = [b - a for a, b in zip(frames, frames[1:])]
             results.append({"frames": len(frames), "p50": percentile(gaps, 0.5), "p95": percentile(gaps, 0.95),
                             "max": max(gaps, default=float("nan")), "long": figures["busy"] / figures["span"],
                             "hole": figures["hole"], "samples": figures["samples"], "missing": figures["missing"],
-                            "state": figures["state"]})
+                            "state": figures["state"], "main": main})
         return results
     finally:
         driver.quit()
@@ -117,28 +145,57 @@ def main(argv=None) -> int:
     parser.add_argument("--seconds", type=float, default=20.0, help="the measured window, s")
     parser.add_argument("--warmup", type=float, default=5.0, help="after the last page loaded, s")
     parser.add_argument("--hogs", type=int, default=0, help="busy processes beside it")
+    parser.add_argument("--compare", metavar="REF", help="a git commit to measure alternated with this tree")
+    parser.add_argument("--pairs", type=int, default=1, help="with --compare: how many before/after pairs")
     args = parser.parse_args(argv)
     missing = browser_missing()
     if missing:
         print(f"bench_web_frames: {missing}")
         return 2
-    hogs = [subprocess.Popen([sys.executable, "-c", "while 1: pass"]) for _ in range(args.hogs)]
-    try:
-        with tempfile.TemporaryDirectory() as tmp:
-            results = measure(args.seconds, args.warmup, Path(tmp))
-    finally:
-        for hog in hogs:
-            hog.kill()
-            hog.wait()
     print(f"quanser-rip --web, {PAGES} pages in one headless Chromium, {args.seconds:g} s after {args.warmup:g} s "
-          f"warm-up, {args.hogs} CPU hogs; update period {UPDATE_PERIOD * 1e3:g} ms")
+          f"warm-up, {args.hogs} CPU hogs; update period {UPDATE_PERIOD * 1e3:g} ms; main thread: task "
+          "(script / style / layout / rest) as a share of the window")
+    with tempfile.TemporaryDirectory() as tmp:
+        trees = [("this tree", None)]
+        if args.compare:
+            baseline = Path(tmp) / "baseline"
+            unpack(args.compare, baseline)
+            trees = [(args.compare, baseline), ("this tree", None)] * args.pairs
+        for name, tree in trees:
+            hogs = [subprocess.Popen([sys.executable, "-c", "while 1: pass"]) for _ in range(args.hogs)]
+            try:
+                load = os.getloadavg()[0]
+                results = measure(args.seconds, args.warmup, Path(tmp), tree)
+                load = f"{load:.1f}-{os.getloadavg()[0]:.1f}"
+            finally:
+                for hog in hogs:
+                    hog.kill()
+                    hog.wait()
+            report(name, load, results)
+    return 0
+
+
+def unpack(ref: str, where: Path) -> None:
+    """The files of git commit ``ref`` of this repository in ``where`` (no work tree, no git metadata)."""
+    where.mkdir()
+    archive = subprocess.run(["git", "archive", ref], check=True, capture_output=True,
+                             cwd=Path(__file__).resolve().parents[1]).stdout
+    with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
+        tar.extractall(where, filter="data")
+
+
+def report(name: str, load: str, results: list[dict]) -> None:
+    print(f"{name}, load average {load}")
     print(f"{'page':<6}{'redraws':>8}{'gap p50':>9}{'p95':>7}{'max':>7}{'p95/period':>12}{'long tasks':>12}"
-          f"{'hole':>8}{'samples':>9}{'missing':>9}  state")
+          f"{'hole':>8}{'samples':>9}{'missing':>9}{'main thread':>26}  state")
     for page, r in enumerate(results, 1):
+        m = {name: 100 * value for name, value in r["main"].items()}
+        rest = m["TaskDuration"] - m["ScriptDuration"] - m["RecalcStyleDuration"] - m["LayoutDuration"]
+        main = (f"{m['TaskDuration']:.0f}% ({m['ScriptDuration']:.0f}/{m['RecalcStyleDuration']:.0f}/"
+                f"{m['LayoutDuration']:.0f}/{rest:.0f})")
         print(f"{page:<6}{r['frames']:>8}{r['p50']:>7.0f}ms{r['p95']:>5.0f}ms{r['max']:>5.0f}ms"
               f"{r['p95'] / (UPDATE_PERIOD * 1e3):>12.2f}{100 * r['long']:>11.0f}%{r['hole']:>6.0f}ms{r['samples']:>9}"
-              f"{r['missing']:>9}  {r['state']}")
-    return 0
+              f"{r['missing']:>9}{main:>26}  {r['state']}")
 
 
 if __name__ == "__main__":

@@ -159,14 +159,15 @@ def test_the_page_needs_nothing_from_the_internet(live):
     assert response.status_code == 200 and "frame-ancestors 'none'" in response.headers["content-security-policy"]
     html = response.text
     assets = re.findall(r'(?:src|href)="([^"]+)"', html)
-    assert {"/static/uPlot.iife.min.js", "/static/uPlot.min.css", "/static/dashboard.js",
-            "/static/dashboard.css"} <= set(assets)
+    assert {"/static/uPlot.iife.min.js", "/static/uPlot.min.css", "/static/dashboard.js", "/static/page.js",
+            "/static/charts.js", "/static/status.js", "/static/params.js", "/static/liveness.js",
+            "/static/alarms.js", "/static/trend.js", "/static/dashboard.css"} <= set(assets)
     for asset in assets:
         assert asset.startswith("/static/") or asset == "data:,", asset
         if asset.startswith("/static/"):
             body = page.http.get(asset)
             assert body.status_code == 200 and len(body.content) > 0
-            if asset.endswith("dashboard.js"):
+            if asset.endswith(".js") and "uPlot" not in asset:
                 assert "://" not in body.text      # no absolute URL: everything from this origin
     assert "MIT" in page.http.get("/static/uPlot.LICENSE").text
 
