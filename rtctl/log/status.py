@@ -18,6 +18,8 @@ import threading
 from collections.abc import Sequence
 from typing import TextIO
 
+import numpy as np
+
 from rtctl.units import unit_factor
 
 
@@ -82,10 +84,21 @@ def shown(field, factor: float, value: float, negative: bool) -> float | str:
     if field.names:
         code = int(round(value)) if math.isfinite(value) else -1
         return field.names[code] if 0 <= code < len(field.names) else "-"
-    value -= field.reference
-    if field.wrap:
-        value = math.remainder(value, 2.0 * math.pi)
-    return (-value if negative else value) / factor
+    return float(displayed(value, field.reference, field.wrap, factor, negative))
+
+
+def displayed(value, reference: float, wrap: bool, factor: float, negative=False):
+    """A number as the status shows it: (value - reference), wrapped into ±π, negated where ``negative``, / factor.
+
+    ``value`` in SI (rad for a wrapped angle), ``factor`` the SI value of one
+    display unit (:func:`display_factor`).  Floats, or numpy arrays of values
+    and of ``negative`` (the dashboard's trend columns, :mod:`rtctl.web.display`).
+    The wrap rounds halves to even, as ``math.remainder``: +π stays +π.
+    """
+    value = np.subtract(value, reference)
+    if wrap:
+        value = value - 2.0 * math.pi * np.round(value / (2.0 * math.pi))
+    return np.where(negative, -value, value) / factor
 
 
 def shown_series(field, profile, data) -> tuple[str, str, object] | None:
@@ -93,8 +106,6 @@ def shown_series(field, profile, data) -> tuple[str, str, object] | None:
 
     A ``names`` field is drawn as its code, the label listing the names.
     """
-    import numpy as np
-
     name = field.source.partition(":")[2]
     sign_name = field.negative_when.partition(":")[2] if field.negative_when else None
     if name not in data or (sign_name is not None and sign_name not in data):

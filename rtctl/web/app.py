@@ -123,7 +123,7 @@ def build_app(hub: Hub, policy: AccessPolicy) -> Starlette:
         return JSONResponse({
             "session": token, "run": hub.run, "linger": config.linger, "mode": policy.mode, "write_refusal": policy.write_refusal,
             "profile": setup["profile"], "controller": setup["controller"], "summary": setup["summary"],
-            "period": setup["period"], "signals": setup["signals"], "params": setup["params"],
+            "period": setup["period"], "signals": hub.signals, "params": setup["params"],
             "outputs": setup["outputs"], "refresh": config.refresh, "history": config.history,
         }, headers={"cache-control": "no-store"})
 

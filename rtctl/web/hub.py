@@ -39,7 +39,7 @@ import numpy as np
 
 from rtctl.hmi.register_map import ILLEGAL_VALUE, RegisterMap, WriteRefused
 from rtctl.web.answers import AnswerTally
-from rtctl.web.display import shown
+from rtctl.web.display import shown, with_signs
 from rtctl.log.event_list import EventList
 from rtctl.web.frames import frame
 from rtctl.web.latency import LatencyDistribution
@@ -110,7 +110,7 @@ class Hub:
         self.setup = setup
         self.config = config = setup["config"]
         self.send = send
-        self.signals = setup["signals"]
+        self.signals = with_signs(setup["signals"])
         self.width = len(setup["columns"]) + len(self.signals)
         period = setup["period"]
         self.stride = max(1, round(1.0 / (period * config.plot_rate)))
@@ -184,7 +184,7 @@ class Hub:
         self.received += rows
         self.latency.add(block[:, 2])
         kept = block[block[:, 0] % self.stride == 0]
-        signals = [shown(kept[:, 4 + i], display) for i, display in enumerate(self.signals)]
+        signals = shown(kept[:, 4:], self.signals)
         columns = np.column_stack([np.round(kept[:, 1], 6), *signals])     # t to the µs, signals as displayed
         self.history.extend(columns.tolist())
         self._fresh.append(columns)
