@@ -30,7 +30,9 @@ page measures itself over the window, from its own timeline:
 all, ended after.  ``--compare REF`` measures the tree of the git commit REF
 (``git archive``: its ``rtctl`` and page, run from a temporary directory) and
 this tree alternated, ``--pairs`` times, each pair with the load average
-beside it.  The issue's goal: p95 gap < 60 ms, long tasks < 10 %.
+beside it.  ``--web-fifo 1`` runs the web process at SCHED_FIFO 1 instead of
+niced by 10 (on a host loaded by other jobs, load average 20-30, it otherwise
+misses the bridge's 2 s send timeout and the dashboard goes off, niceness 0 or not).  The issue's goal: p95 gap < 60 ms, long tasks < 10 %.
 
     python -m benchmarks.bench_web_frames [--seconds 20] [--warmup 5] [--hogs 0] [--compare REF --pairs 2]
 """
@@ -91,18 +93,37 @@ def percentile(values: list[float], q: float) -> float:
     return ordered[min(len(ordered) - 1, int(q * (len(ordered) - 1) + 0.5))] if ordered else float("nan")
 
 
-def measure(seconds: float, warmup: float, workdir: Path, tree: Path | None = None) -> list[dict]:
+def web_process_fifo(run: subprocess.Popen, priority: int) -> None:
+    """Run the run's web process (``python -m rtctl.web.endpoint``, niced by 10) at SCHED_FIFO ``priority``."""
+    for status in Path("/proc").glob("[0-9]*/status"):
+        try:
+            parent = next(line for line in status.read_text().splitlines() if line.startswith("PPid:"))
+            command = (status.parent / "cmdline").read_bytes()
+        except (OSError, StopIteration):
+            continue
+        if int(parent.split()[1]) == run.pid and b"rtctl.web.endpoint" in command:
+            os.sched_setscheduler(int(status.parent.name), os.SCHED_FIFO, os.sched_param(priority))
+
+
+def measure(seconds: float, warmup: float, workdir: Path, tree: Path | None = None,
+            web_fifo: int | None = None) -> list[dict]:
     """Each page's figures over the window; ``tree``: run the ``rtctl`` found there instead of this one."""
     port = free_port()
     url = f"http://127.0.0.1:{port}/"
-    command = [sys.executable, "-m", "rtctl", "run", "--profile", "quanser-rip", "--duration",
-               f"{warmup + seconds + 60:g}", "--no-status", "--web", f"127.0.0.1:{port}", "--web-linger", "0"]
+    override = workdir / "watchdog.yaml"         # the browser tests' watchdog: a loaded VM stalls the scan
+    override.write_text("scan:\n  watchdog: {sensitivity: 1000, hard_limit: 10 s}\n")
+    command = [sys.executable, "-m", "rtctl", "run", "--profile", "quanser-rip", "--override", str(override),
+               "--no-hmi", "--duration", f"{warmup + seconds + 300:g}", "--no-status", "--web", f"127.0.0.1:{port}",
+               "--web-linger", "0"]
     user_data = workdir / "chromium"
     driver = start_browser(user_data)
-    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    stderr = open(workdir / "run.err", "w+", encoding="utf-8")
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=stderr,
                                cwd=tree, env={**os.environ, "PYTHONPATH": str(tree)} if tree else None)
     try:
         wait_until_served(url + "api/session", process)
+        if web_fifo is not None:
+            web_process_fifo(process, web_fifo)
         time.sleep(2.0)                     # some history before the first page: a load then has some to show
         handles = []
         for page in range(PAGES):
@@ -133,11 +154,16 @@ def measure(seconds: float, warmup: float, workdir: Path, tree: Path | None = No
                             "hole": figures["hole"], "samples": figures["samples"], "missing": figures["missing"],
                             "state": figures["state"], "main": main})
         return results
+    except Exception:
+        stderr.seek(0)
+        print(f"the run's stderr (its end):\n{stderr.read()[-600:]}", file=sys.stderr)
+        raise
     finally:
         driver.quit()
         remove(user_data)
         process.terminate()
         process.wait(30)
+        stderr.close()
 
 
 def main(argv=None) -> int:
@@ -147,6 +173,8 @@ def main(argv=None) -> int:
     parser.add_argument("--hogs", type=int, default=0, help="busy processes beside it")
     parser.add_argument("--compare", metavar="REF", help="a git commit to measure alternated with this tree")
     parser.add_argument("--pairs", type=int, default=1, help="with --compare: how many before/after pairs")
+    parser.add_argument("--web-fifo", type=int, metavar="PRIORITY", help="run the web process at SCHED_FIFO "
+                        "PRIORITY (on a host loaded by other jobs it otherwise misses the bridge's 2 s)")
     args = parser.parse_args(argv)
     missing = browser_missing()
     if missing:
@@ -163,15 +191,16 @@ def main(argv=None) -> int:
             trees = [(args.compare, baseline), ("this tree", None)] * args.pairs
         for name, tree in trees:
             hogs = [subprocess.Popen([sys.executable, "-c", "while 1: pass"]) for _ in range(args.hogs)]
+            load = os.getloadavg()[0]
             try:
-                load = os.getloadavg()[0]
-                results = measure(args.seconds, args.warmup, Path(tmp), tree)
-                load = f"{load:.1f}-{os.getloadavg()[0]:.1f}"
+                results = measure(args.seconds, args.warmup, Path(tmp), tree, args.web_fifo)
+            except Exception as exc:        # the run ended under the load: said, and the next one measured
+                results = f"no figures: {type(exc).__name__}: {str(exc).splitlines()[0]}"
             finally:
                 for hog in hogs:
                     hog.kill()
                     hog.wait()
-            report(name, load, results)
+            report(name, f"{load:.1f}-{os.getloadavg()[0]:.1f}", results)
     return 0
 
 
@@ -184,8 +213,11 @@ def unpack(ref: str, where: Path) -> None:
         tar.extractall(where, filter="data")
 
 
-def report(name: str, load: str, results: list[dict]) -> None:
+def report(name: str, load: str, results: list[dict] | str) -> None:
     print(f"{name}, load average {load}")
+    if isinstance(results, str):
+        print(f"  {results}")
+        return
     print(f"{'page':<6}{'redraws':>8}{'gap p50':>9}{'p95':>7}{'max':>7}{'p95/period':>12}{'long tasks':>12}"
           f"{'hole':>8}{'samples':>9}{'missing':>9}{'main thread':>26}  state")
     for page, r in enumerate(results, 1):
