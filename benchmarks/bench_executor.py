@@ -48,8 +48,8 @@ class NullProgram(Program):
         return None
 
 
-def executor_run(cycles: int) -> tuple[float, float]:
-    """(median per-cycle CPU µs from the executor's own statistics, wall µs per cycle)."""
+def executor_run(cycles: int) -> float:
+    """Wall µs per cycle (on the simulated clock the executor keeps no cycle CPU histogram)."""
     names_in, names_out = ["a", "b", "c", "d"], ["u"]
     transport = NullTransport(names_in, names_out)
     executor = Executor(period_s=1e-3, clock=SimulatedClock(), transport=transport, program=NullProgram(),
@@ -59,8 +59,7 @@ def executor_run(cycles: int) -> tuple[float, float]:
     transport.open()
     t0 = time.perf_counter()
     executor.run()
-    wall = (time.perf_counter() - t0) / cycles * 1e6
-    return executor.stats.cpu.percentile(50) / 1e3, wall
+    return (time.perf_counter() - t0) / cycles * 1e6
 
 
 def bare_loop(cycles: int) -> float:
@@ -85,12 +84,13 @@ def main() -> None:
     parser.add_argument("--cycles", type=int, default=200_000)
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
-    results = [executor_run(args.cycles) for _ in range(args.repeats)]
-    bare = [bare_loop(args.cycles) for _ in range(args.repeats)]
-    cpu_median = statistics.median(r[0] for r in results)
-    wall = statistics.median(r[1] for r in results)
+    walls, bare = [], []
+    for _ in range(args.repeats):  # alternating, so load from other jobs spreads over both
+        walls.append(executor_run(args.cycles))
+        bare.append(bare_loop(args.cycles))
+    wall = statistics.median(walls)
     bare_wall = statistics.median(bare)
-    print(f"executor: median cycle CPU {cpu_median:.2f} µs (target <= 5 µs), wall {wall:.2f} µs/cycle")
+    print(f"executor: {wall:.2f} µs/cycle wall (target <= 5 µs)")
     print(f"bare loop (same I/O calls, no bookkeeping): {bare_wall:.2f} µs/cycle")
     print(f"executor bookkeeping: {wall - bare_wall:.2f} µs/cycle, ratio executor/bare {wall / bare_wall:.2f}")
 

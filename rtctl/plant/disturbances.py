@@ -92,6 +92,8 @@ class DisturbanceSet:
                                  end, float(d.amplitude), float(d.width), float(d.interval),
                                  2.0 * math.pi * d.frequency))
         self._next_change = min((c[0] for c in self._changes), default=math.inf)
+        #: no disturbance configured: every offset is 0.0 and no parameter changes
+        self.empty = not self._inputs and not self._changes
 
     def _add_change(self, where: str, d: Disturbance, end: float) -> None:
         try:

@@ -28,6 +28,13 @@ class PlantModel(abc.ABC):
     A plant with sampled parts (a discrete-time state space, a dead-time
     buffer, a rate limiter) sets ``sampled`` and implements
     :meth:`after_step`, which the integrator calls after every step.
+
+    The integrators call :meth:`step` for one RK4 step: :func:`rk4_step` over
+    :meth:`derivatives`, unless the plant overrides it with a fused step (its
+    four stages unrolled in scalars) that makes the same float operations in
+    the same order, so its results are bit-identical.  A subclass that changes
+    ``derivatives``, ``constrain`` or ``after_step`` without its own ``step``
+    gets the generic one back.
     """
 
     #: registry name, e.g. ``"servo-cart-pole"``
@@ -37,6 +44,12 @@ class PlantModel(abc.ABC):
     output_names: tuple[str, ...] = ()
     #: True when :meth:`after_step` must run after every integration step
     sampled: bool = False
+
+    def __init_subclass__(cls, **kwargs) -> None:
+        super().__init_subclass__(**kwargs)
+        # a fused step is written for its own class's equations
+        if "step" not in vars(cls) and any(name in vars(cls) for name in ("derivatives", "constrain", "after_step")):
+            cls.step = PlantModel.step
 
     @abc.abstractmethod
     def derivatives(self, t: float, x: Sequence[float], u: Sequence[float]) -> list[float]:
@@ -57,6 +70,10 @@ class PlantModel(abc.ABC):
         (a discrete-time state advanced at its sample instants in ``(t0, t1]``).
         """
         return x
+
+    def step(self, t: float, x: list[float], u: Sequence[float], h: float) -> list[float]:
+        """One RK4 step of length ``h`` (s) from ``t`` with ``u`` held; returns the state (``x`` may be reused)."""
+        return rk4_step(self, t, x, u, h)
 
     def energy(self, x: Sequence[float]) -> float:
         """Total mechanical energy in J (for conservation checks)."""
@@ -98,6 +115,8 @@ def integrate(model: PlantModel, t: float, x: list[float], u: Sequence[float], s
         return x
     n = int(span / max_step - 1e-9) + 1
     h = span / n
+    step = model.step
+    x = list(x)  # a fused step advances its state in place: not the caller's list
     for i in range(n):
-        x = rk4_step(model, t + i * h, x, u, h)
+        x = step(t + i * h, x, u, h)
     return x

@@ -25,7 +25,7 @@ class ChannelScaling:
         Channel name, for error messages.
     """
 
-    __slots__ = ("name", "raw_low", "raw_high", "eng_low", "eng_high", "gain", "clamp", "round")
+    __slots__ = ("name", "raw_low", "raw_high", "eng_low", "eng_high", "gain", "clamp", "round", "_low", "_high")
 
     def __init__(self, scaling: LinearScaling | None, name: str = "") -> None:
         self.name = name
@@ -42,20 +42,20 @@ class ChannelScaling:
                               f"[{self.raw_low}, {self.raw_high}] eng [{self.eng_low}, {self.eng_high}]")
         #: engineering units per raw unit
         self.gain = (self.eng_high - self.eng_low) / (self.raw_high - self.raw_low)
+        # the raw range in increasing order: the clamp's bounds
+        self._low, self._high = sorted((self.raw_low, self.raw_high))
 
     def to_eng(self, raw: float) -> float:
         """Raw value -> SI, clamped to the raw range when the scaling clamps."""
         if self.clamp:
-            low, high = (self.raw_low, self.raw_high) if self.raw_low < self.raw_high else (self.raw_high, self.raw_low)
-            raw = low if raw < low else high if raw > high else raw
+            raw = self._low if raw < self._low else self._high if raw > self._high else raw
         return self.eng_low + (raw - self.raw_low) * self.gain
 
     def to_raw(self, eng: float) -> float:
         """SI -> raw value, clamped to the raw range and rounded half away from zero when set."""
         raw = self.raw_low + (eng - self.eng_low) / self.gain
         if self.clamp:
-            low, high = (self.raw_low, self.raw_high) if self.raw_low < self.raw_high else (self.raw_high, self.raw_low)
-            raw = low if raw < low else high if raw > high else raw
+            raw = self._low if raw < self._low else self._high if raw > self._high else raw
         if self.round:
             raw = float(int(raw + 0.5)) if raw >= 0.0 else -float(int(-raw + 0.5))
         return raw

@@ -108,7 +108,7 @@ class Executor:
         self.warn = warn or (lambda message: None)
 
         self.state = State.CONFIGURED
-        self.stats = ScanStats(self.period_ns)
+        self.stats = ScanStats(self.period_ns, simulated=clock.simulated)
         self.mailbox = Mailbox()
         #: SI outputs after limits, as last sent (the safe values after a stop)
         self.applied = [0.0] * len(image.outputs)
@@ -185,6 +185,9 @@ class Executor:
         safe = self.output_stage.safe
         duration_ns, max_cycles = self.duration_ns, self.max_cycles
         steal = self._steal if self._steal is not None and self._steal.available else None
+        # on the simulated clock only the program's compute time is real (ScanStats): no CPU clock read per cycle
+        wall = not clock.simulated
+        cpu_start = program_ns = 0
 
         t0 = clock.now_ns()
         slot = 0
@@ -206,7 +209,8 @@ class Executor:
                 self.stop_reason = "duration reached"
                 self.t = (wake - t0) * 1e-9  # the safe outputs are written at the stop
                 break
-            cpu_start = _thread_ns()
+            if wall:
+                cpu_start = _thread_ns()
             t = (wake - t0) * 1e-9
             dt = (wake - previous_wake) * 1e-9
             previous_wake = wake
@@ -225,8 +229,8 @@ class Executor:
                     # 3. program
                     p0 = _perf_ns()
                     reason = program.scan(t, dt, image)
-                    self.last_program_ns = _perf_ns() - p0
-                    stats.program.add(self.last_program_ns)
+                    self.last_program_ns = program_ns = _perf_ns() - p0
+                    stats.program.add(program_ns)
                     if reason is not None:
                         self._fault(t, reason)
                         break
@@ -278,13 +282,17 @@ class Executor:
             self.cycle += 1
 
             end = clock.now_ns()
-            cpu = _thread_ns() - cpu_start
-            stats.add_latency(wake - release)
+            if wall:
+                cpu = _thread_ns() - cpu_start
+                stats.add_latency(wake - release)  # before the count: the count indexes the latency ring
+                stats.cycle.add(end - wake)
+                stats.cpu.add(cpu)
+                if slot:
+                    stats.period.add(int(dt * 1e9 + 0.5))
+            else:  # the program's real time stands for the cycle's CPU time when an overrun is classified
+                cpu = program_ns
+                program_ns = 0
             stats.cycles += 1
-            stats.cycle.add(end - wake)
-            stats.cpu.add(cpu)
-            if slot:
-                stats.period.add(int(dt * 1e9 + 0.5))
 
             if steal is not None:
                 steal.refresh(end)

@@ -30,6 +30,8 @@ from rtctl.transports.sim import LinkImpairment, SimTransport
 #: the most cycles one recorded run holds (each cycle: time, inputs, outputs, applied, states, trace, compute
 #: time, 8 bytes each, recorded and then copied once into the result)
 MAX_RECORDED_CYCLES = 1_000_000
+#: values a recorder keeps on its list before moving them into its float array (512 KiB of references)
+CHUNK_VALUES = 65_536
 
 
 def duration_bound(profile: Profile) -> tuple[float, str]:
@@ -70,32 +72,40 @@ class SimulationResult:
 
 
 class Recorder:
-    """Housekeeper that appends every cycle's values to flat arrays (no per-cycle allocation of containers).
+    """Housekeeper that keeps every cycle's values as one row of floats, without per-cycle containers.
 
-    Used by :func:`simulate` and by :mod:`rtctl.testing` (whose sessions read the run so far).
+    A row is the cycle's time, inputs, outputs, applied outputs, plant states,
+    program trace and compute time (s).  Rows go onto one list (references to
+    floats that exist anyway: ``list +=`` is several times cheaper per cycle
+    than ``array.extend``) and move into one flat float array, 8 bytes a value,
+    every :data:`CHUNK_VALUES` values.  Used by :func:`simulate` and by
+    :mod:`rtctl.testing` (whose sessions read the run so far).
     """
 
     def __init__(self, transport: SimTransport) -> None:
         self.transport = transport
-        self.t = array("d")
-        self.inputs = array("d")
-        self.outputs = array("d")
-        self.applied = array("d")
-        self.states = array("d")
-        self.trace = array("d")
-        self.compute = array("d")
+        self.data = array("d")
+        self._row: list[float] = []
 
     def start(self, executor) -> None:
         self.executor = executor
+        self._applied = executor.applied
 
     def on_cycle(self, n: int, t: float, image, program: Program) -> None:
-        self.t.append(t)
-        self.inputs.extend(image.inputs)
-        self.outputs.extend(image.outputs)
-        self.applied.extend(self.executor.applied)
-        self.states.extend(self.transport.x)
-        self.trace.extend(program.trace)
-        self.compute.append(self.executor.last_program_ns * 1e-9)
+        row = self._row
+        row.append(t)
+        row += image.inputs
+        row += image.outputs
+        row += self._applied
+        row += self.transport.x
+        row += program.trace
+        row.append(self.executor.last_program_ns * 1e-9)
+        if len(row) >= CHUNK_VALUES:
+            self._move()
+
+    def _move(self) -> None:
+        self.data.fromlist(self._row)
+        self._row.clear()
 
     def stop(self) -> None:
         # the executor holds this recorder: without this the two are a reference cycle, and a finished run's
@@ -103,21 +113,21 @@ class Recorder:
         # objects a run makes came late: a campaign worker grew by that much per trial
         self.executor = None
 
-    def columns(self, data: array, names: Sequence[str]) -> dict[str, np.ndarray]:
-        matrix = np.frombuffer(data, dtype=float).reshape(len(self.t), len(names)) if names else None
-        return {name: matrix[:, i].copy() for i, name in enumerate(names)} if names else {}
-
     def result(self, executor, program: Program, controller: str, profile: Profile) -> SimulationResult:
         """Every cycle recorded so far as a :class:`SimulationResult` (copies: the recorder may go on)."""
+        self._move()
         image = executor.image
+        groups = {"inputs": image.input_names, "outputs": image.output_names, "applied": image.output_names,
+                  "states": self.transport.model.state_names, "trace": program.trace_names}
+        width = 2 + sum(len(names) for names in groups.values())
+        rows = np.frombuffer(self.data, dtype=float).reshape(-1, width)
+        column = 1
+        found = {}
+        for group, names in groups.items():
+            found[group] = {name: rows[:, column + i].copy() for i, name in enumerate(names)}
+            column += len(names)
         return SimulationResult(
-            t=np.frombuffer(self.t, dtype=float).copy(),
-            inputs=self.columns(self.inputs, image.input_names),
-            outputs=self.columns(self.outputs, image.output_names),
-            applied=self.columns(self.applied, image.output_names),
-            states=self.columns(self.states, self.transport.model.state_names),
-            trace=self.columns(self.trace, program.trace_names),
-            compute=np.frombuffer(self.compute, dtype=float).copy(),
+            t=rows[:, 0].copy(), **found, compute=rows[:, column].copy(),
             fault=executor.fault_reason if executor.state is State.FAULT else None,
             stats=executor.stats.summary(),
             program=program,

@@ -142,6 +142,13 @@ class ScanStats:
     ``gc``
         duration of each garbage-collector pass during the run.
 
+    On the simulated clock (``simulated``) only ``program`` (real compute
+    time) and ``gc`` are filled, one value per cycle at most: latency, cycle,
+    period and the clock's own overruns would be the simulated clock's values,
+    and reading the thread's CPU clock every cycle would cost more than the
+    scan it measures; an overrun there (a simulated link's delay) is the
+    runtime's own when the program step alone took longer than the period.
+
     Overruns: a cycle that ends after the next release time.  It is the
     runtime's own (``overruns_runtime``) when the cycle's CPU time alone exceeds
     the period and the hypervisor did not steal that time (see
@@ -152,11 +159,14 @@ class ScanStats:
     ----------
     period_ns
         Nominal scan period, ns: the ``period`` histogram's 100 ns window is centred on it.
+    simulated
+        The run is on the simulated clock (see above).
     """
 
     HISTOGRAMS = ("latency", "cycle", "cpu", "program", "period", "gc")
 
-    def __init__(self, period_ns: int = 0) -> None:
+    def __init__(self, period_ns: int = 0, simulated: bool = False) -> None:
+        self.simulated = simulated
         self.latency = Histogram()
         self.cycle = Histogram()
         self.cpu = Histogram()
@@ -217,6 +227,7 @@ class ScanStats:
             "io_bad_cycles": self.io_bad_cycles,
             "safe_cycles": self.safe_cycles,
             "host_steal_ms": self.host_steal_ms,
+            "simulated": self.simulated,
             **{name: getattr(self, name).summary() for name in self.HISTOGRAMS},
         }
 
@@ -224,6 +235,8 @@ class ScanStats:
 #: the table's columns, and the half-width (µs) up to which a figure is printed to 0.1 µs
 FIGURES = ("min", "median", "p99", "p99.9", "max")
 FINE_HALF_US = 0.05 + 1e-9
+SIMULATED_NOTE = ("simulated clock: only the program's compute time is measured (wake-up, cycle, cycle cpu "
+                  "and period would be the simulated clock's own)")
 COARSE_NOTE = "~ : known to a 100 µs histogram bin only (± up to {:.0f} µs); other figures to 0.1 µs, min and max exact"
 
 
@@ -256,6 +269,8 @@ def format_summary(summary: dict, period_s: float) -> str:
             lines.append(f"{label:<10}{'-':>10}{'-':>10}{'-':>10}{'-':>10}{'-':>10}{0:>10d}")
     if coarse > FINE_HALF_US:
         lines.append(COARSE_NOTE.format(coarse))
+    if summary.get("simulated"):
+        lines.append(SIMULATED_NOTE)
     lines.append(f"cycles {summary['cycles']}  period {period_s * 1e3:g} ms  overruns {summary['overruns']} "
                  f"(runtime {summary['overruns_runtime']}, host stalls {summary['overruns_host']})  "
                  f"missed slots {summary['missed_slots']}  bad I/O cycles {summary['io_bad_cycles']}")

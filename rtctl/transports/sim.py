@@ -33,10 +33,11 @@ from dataclasses import dataclass
 from rtctl.plant import build, require
 from rtctl.errors import ConfigError
 from rtctl.plant.disturbances import DisturbanceSet
-from rtctl.plant.model import rk4_step
 from rtctl.profile.schema import Disturbance, Profile
 from rtctl.scaling.linear import ChannelScaling
 from rtctl.transports.base import Status, Transport
+
+_OK = Status.OK
 
 
 @dataclass(frozen=True)
@@ -97,17 +98,18 @@ class SimTransport(Transport):
                                   f"{', '.join(self.model.state_names)}")
         self.initial = [float(start.get(name, 0.0)) for name in self.model.state_names]
         self.x = list(self.initial)
+        self._step = self.model.step
         self.t = 0.0
         self.inputs = [0.0] * len(self.model.input_names)        # held physical inputs
         self._driven = [0.0] * len(self.model.input_names)       # inputs + disturbances
         self._offsets = [0.0] * len(self.model.input_names)
         self.disturbances = DisturbanceSet(tuple(profile.plant.disturbances) + tuple(disturbances), self.model)
         self._sensor = tuple(
-            (self.model.output_names.index(c.source), ChannelScaling(c.scaling, c.name).to_raw, c.noise)
-            for c in io.inputs)
+            (i, self.model.output_names.index(c.source), ChannelScaling(c.scaling, c.name).to_raw, c.noise)
+            for i, c in enumerate(io.inputs))
         self._actuator = tuple(
-            (self.model.input_names.index(c.source), ChannelScaling(c.scaling, c.name).to_eng)
-            for c in io.outputs)
+            (i, self.model.input_names.index(c.source), ChannelScaling(c.scaling, c.name).to_eng)
+            for i, c in enumerate(io.outputs))
         self._rng = random.Random(profile.plant.seed if seed is None else seed)
         self.profile = profile
         #: raw outputs as last written (what a drive would be holding)
@@ -129,8 +131,10 @@ class SimTransport(Transport):
         pass
 
     def _read(self, t: float, raw_inputs: list[float]) -> Status:
-        self.advance(t)
-        if self.link is not None:
+        if self.link is None:
+            self._integrate(t)
+        else:
+            self.advance(t)
             lost = self._link_rng.random() < self.link.drop
             self._delay = self.link.latency + self.link.jitter * self._link_rng.random()
             if self._clock is not None:
@@ -139,27 +143,28 @@ class SimTransport(Transport):
                 return Status.TIMEOUT
         measured = self.model.measure(self.x, self._driven)
         gauss = self._rng.gauss
-        for i, (index, to_raw, noise) in enumerate(self._sensor):
-            value = measured[index]
+        for i, index, to_raw, noise in self._sensor:
             if noise:
-                value += gauss(0.0, noise)
-            raw_inputs[i] = to_raw(value)
-        return Status.OK
+                raw_inputs[i] = to_raw(measured[index] + gauss(0.0, noise))
+            else:
+                raw_inputs[i] = to_raw(measured[index])
+        return _OK
 
     def _write(self, t: float, raw_outputs: Sequence[float]) -> Status:
         self.last_written[:] = raw_outputs
         if self.link is not None:
             values = list(self.inputs if not self._pending else self._pending[-1][1])
-            for (index, to_eng), raw in zip(self._actuator, raw_outputs):
-                values[index] = to_eng(raw)
+            for i, index, to_eng in self._actuator:
+                values[index] = to_eng(raw_outputs[i])
             arrival = t + self._delay
             if self._pending:
                 arrival = max(arrival, self._pending[-1][0])
             self._pending.append((arrival, values))
             return Status.OK
-        for (index, to_eng), raw in zip(self._actuator, raw_outputs):
-            self.inputs[index] = to_eng(raw)
-        return Status.OK
+        inputs = self.inputs
+        for i, index, to_eng in self._actuator:
+            inputs[index] = to_eng(raw_outputs[i])
+        return _OK
 
     def advance(self, t: float) -> None:
         """Integrate the plant from its current time to ``t`` (s) with the held inputs.
@@ -179,16 +184,22 @@ class SimTransport(Transport):
             return
         n = int(span / self.max_step - 1e-9) + 1
         h = span / n
-        model, x = self.model, self.x
+        step, x, t0 = self._step, self.x, self.t
         driven, offsets, inputs = self._driven, self._offsets, self.inputs
         disturbances = self.disturbances
-        for k in range(n):
-            tk = self.t + k * h
-            disturbances.apply_parameter_changes(tk)
-            disturbances.input_offsets(tk, offsets)
+        if disturbances.empty:  # offsets stay 0.0: the same sums, once for all sub-steps
             for j in range(len(inputs)):
                 driven[j] = inputs[j] + offsets[j]
-            x = rk4_step(model, tk, x, driven, h)
+            for k in range(n):
+                x = step(t0 + k * h, x, driven, h)
+        else:
+            for k in range(n):
+                tk = t0 + k * h
+                disturbances.apply_parameter_changes(tk)
+                disturbances.input_offsets(tk, offsets)
+                for j in range(len(inputs)):
+                    driven[j] = inputs[j] + offsets[j]
+                x = step(tk, x, driven, h)
         self.x = x
         self.t = t
 

@@ -191,3 +191,33 @@ def test_rk4_step_keeps_plain_float_lists():
     model = RotaryPendulum()
     x = rk4_step(model, 0.0, [0.0, 0.1, 0.0, 0.0], [1.0], 1e-3)
     assert type(x) is list and all(type(v) is float for v in x)
+
+
+# ---------------------------------------------------------------- fused steps
+
+def test_rotary_pendulum_fused_step_is_bit_identical_to_rk4_over_its_derivatives():
+    import random
+
+    model = RotaryPendulum()
+    rng = random.Random(5)
+    for _ in range(500):
+        x = [rng.uniform(-3.0, 3.0), rng.uniform(-7.0, 7.0), rng.uniform(-40.0, 40.0), rng.uniform(-60.0, 60.0)]
+        u = [rng.uniform(-30.0, 30.0)]
+        h = rng.choice((1e-3, 1e-4, 2.5e-3))
+        expected = rk4_step(model, 0.0, list(x), u, h)
+        assert model.step(0.0, list(x), u, h) == expected
+        assert [v.hex() for v in model.step(0.0, list(x), u, h)] == [v.hex() for v in expected]
+
+
+def test_a_subclass_with_its_own_equations_falls_back_to_the_generic_step():
+    from rtctl.plant.model import PlantModel
+
+    class Damped(RotaryPendulum):
+        def derivatives(self, t, x, u):
+            d = super().derivatives(t, x, u)
+            return [d[0], d[1], d[2] - x[2], d[3]]
+
+    model = Damped()
+    assert type(model).step is PlantModel.step and RotaryPendulum.step is not PlantModel.step
+    assert integrate(model, 0.0, [0.0, 0.1, 1.0, 0.0], [0.0], 1e-3, 1e-3) == rk4_step(
+        model, 0.0, [0.0, 0.1, 1.0, 0.0], [0.0], 1e-3)

@@ -342,3 +342,18 @@ def test_the_table_marks_figures_known_only_to_a_coarse_bin():
     row = next(line for line in table.splitlines() if line.startswith("wake-up"))
     assert row.split()[1] == "12000.0" and row.split()[2].startswith("~") and row.split()[5] == "30000.0"
     assert "known to a 100 µs histogram bin only" in table
+
+
+def test_the_simulated_clock_keeps_only_the_program_time_and_reads_no_cpu_clock(monkeypatch):
+    import rtctl.scan.executor as executor_module
+
+    reads = []
+    monkeypatch.setattr(executor_module, "_thread_ns", lambda: reads.append(1) or 0)
+    clock = SimulatedClock()
+    executor = make_executor(ScriptedProgram(), RecordingTransport(), clock, max_cycles=5)
+    executor.transport.open()
+    executor.run()
+    stats = executor.stats
+    assert stats.cycles == 5 and stats.program.count == 5 and reads == []
+    # wake-up latency, cycle time, cycle CPU and period are the simulated clock's own values: not kept
+    assert (stats.latency.count, stats.cycle.count, stats.cpu.count, stats.period.count) == (0, 0, 0, 0)

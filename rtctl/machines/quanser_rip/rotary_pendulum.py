@@ -118,6 +118,70 @@ class RotaryPendulum(ParametrisedModel):
         det = m11 * j2 - m12 * m12
         return [ad, td, (j2 * f1 - m12 * f2) / det, (m11 * f2 - m12 * f1) / det]
 
+    def step(self, t: float, x: list[float], u: Sequence[float], h: float) -> list[float]:
+        """One RK4 step of length ``h`` (s), advancing ``x`` in place: :func:`~rtctl.plant.model.rk4_step` unrolled.
+
+        The four stages of :meth:`derivatives` in local floats, no lists: the
+        same operations in the same order (bit-identical results).  Stage ``i``
+        at ``theta, ad, td`` gives the accelerations ``(ai, bi)``; the stage
+        states are ``y`` (x + h/2 k1), ``z`` (x + h/2 k2) and ``w`` (x + h k3).
+        """
+        sin, cos = math.sin, math.cos
+        j0, j2, hm, mgl, bt = self._j0, self._j2, self._h, self._mgl, self._bt
+        kvu = self._kv * u[0]
+        kw = self._kw + self._ba
+        x0, x1, x2, x3 = x
+        half = 0.5 * h
+        s = sin(x1)
+        c = cos(x1)
+        m11 = j0 + j2 * s * s
+        m12 = -hm * c
+        f1 = kvu - kw * x2 - 2.0 * j2 * s * c * x2 * x3 - hm * s * x3 * x3
+        f2 = j2 * s * c * x2 * x2 + mgl * s - bt * x3
+        det = m11 * j2 - m12 * m12
+        a1 = (j2 * f1 - m12 * f2) / det
+        b1 = (m11 * f2 - m12 * f1) / det
+        y1 = x1 + half * x3
+        y2 = x2 + half * a1
+        y3 = x3 + half * b1
+        s = sin(y1)
+        c = cos(y1)
+        m11 = j0 + j2 * s * s
+        m12 = -hm * c
+        f1 = kvu - kw * y2 - 2.0 * j2 * s * c * y2 * y3 - hm * s * y3 * y3
+        f2 = j2 * s * c * y2 * y2 + mgl * s - bt * y3
+        det = m11 * j2 - m12 * m12
+        a2 = (j2 * f1 - m12 * f2) / det
+        b2 = (m11 * f2 - m12 * f1) / det
+        z1 = x1 + half * y3
+        z2 = x2 + half * a2
+        z3 = x3 + half * b2
+        s = sin(z1)
+        c = cos(z1)
+        m11 = j0 + j2 * s * s
+        m12 = -hm * c
+        f1 = kvu - kw * z2 - 2.0 * j2 * s * c * z2 * z3 - hm * s * z3 * z3
+        f2 = j2 * s * c * z2 * z2 + mgl * s - bt * z3
+        det = m11 * j2 - m12 * m12
+        a3 = (j2 * f1 - m12 * f2) / det
+        b3 = (m11 * f2 - m12 * f1) / det
+        w1 = x1 + h * z3
+        w2 = x2 + h * a3
+        w3 = x3 + h * b3
+        s = sin(w1)
+        c = cos(w1)
+        m11 = j0 + j2 * s * s
+        m12 = -hm * c
+        f1 = kvu - kw * w2 - 2.0 * j2 * s * c * w2 * w3 - hm * s * w3 * w3
+        f2 = j2 * s * c * w2 * w2 + mgl * s - bt * w3
+        det = m11 * j2 - m12 * m12
+        sixth = h / 6.0
+        x[0] = x0 + sixth * (x2 + 2.0 * y2 + 2.0 * z2 + w2)
+        x[1] = x1 + sixth * (x3 + 2.0 * y3 + 2.0 * z3 + w3)
+        x[2] = x2 + sixth * (a1 + 2.0 * a2 + 2.0 * a3 + (j2 * f1 - m12 * f2) / det)
+        x[3] = x3 + sixth * (b1 + 2.0 * b2 + 2.0 * b3 + (m11 * f2 - m12 * f1) / det)
+        return x
+
     def measure(self, x: Sequence[float], u: Sequence[float]) -> list[float]:
         return [x[0], x[1] + math.pi, x[2], x[3], (u[0] - self._km * x[2]) / self._rm]
 
