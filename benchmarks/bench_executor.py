@@ -48,8 +48,8 @@ class NullProgram(Program):
         return None
 
 
-def executor_run(cycles: int) -> float:
-    """Wall µs per cycle (on the simulated clock the executor keeps no cycle CPU histogram)."""
+def executor_run(cycles: int) -> tuple[float, float]:
+    """(wall, process CPU) µs per cycle (on the simulated clock the executor keeps no cycle CPU histogram)."""
     names_in, names_out = ["a", "b", "c", "d"], ["u"]
     transport = NullTransport(names_in, names_out)
     executor = Executor(period_s=1e-3, clock=SimulatedClock(), transport=transport, program=NullProgram(),
@@ -57,26 +57,26 @@ def executor_run(cycles: int) -> float:
                         input_stage=InputStage([Channel(name=n) for n in names_in]),
                         output_stage=OutputStage([Channel(name="u", limits=(-1.0, 1.0))]), max_cycles=cycles)
     transport.open()
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     executor.run()
-    return (time.perf_counter() - t0) / cycles * 1e6
+    return (time.perf_counter() - t0) / cycles * 1e6, (time.process_time() - c0) / cycles * 1e6
 
 
-def bare_loop(cycles: int) -> float:
-    """The same read / program / write calls with no bookkeeping: wall µs per cycle."""
+def bare_loop(cycles: int) -> tuple[float, float]:
+    """The same read / program / write calls with no bookkeeping: (wall, process CPU) µs per cycle."""
     names_in, names_out = ["a", "b", "c", "d"], ["u"]
     transport = NullTransport(names_in, names_out)
     transport.open()
     program = NullProgram()
     image = ProcessImage(names_in, names_out)
     clock = SimulatedClock()
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     for n in range(cycles):
         clock.sleep_until_ns(n * 1_000_000)
         transport.read(n * 1e-3, image.raw_inputs)
         program.scan(n * 1e-3, 1e-3, image)
         transport.write(n * 1e-3, image.raw_outputs)
-    return (time.perf_counter() - t0) / cycles * 1e6
+    return (time.perf_counter() - t0) / cycles * 1e6, (time.process_time() - c0) / cycles * 1e6
 
 
 def main() -> None:
@@ -88,11 +88,11 @@ def main() -> None:
     for _ in range(args.repeats):  # alternating, so load from other jobs spreads over both
         walls.append(executor_run(args.cycles))
         bare.append(bare_loop(args.cycles))
-    wall = statistics.median(walls)
-    bare_wall = statistics.median(bare)
-    print(f"executor: {wall:.2f} µs/cycle wall (target <= 5 µs)")
-    print(f"bare loop (same I/O calls, no bookkeeping): {bare_wall:.2f} µs/cycle")
-    print(f"executor bookkeeping: {wall - bare_wall:.2f} µs/cycle, ratio executor/bare {wall / bare_wall:.2f}")
+    for i, kind in enumerate(("wall", "CPU")):
+        ours = statistics.median(w[i] for w in walls)
+        theirs = statistics.median(b[i] for b in bare)
+        print(f"{kind}: executor {ours:.2f} µs/cycle (target <= 5 µs), bare loop (same I/O calls, no bookkeeping) "
+              f"{theirs:.2f} µs/cycle; bookkeeping {ours - theirs:.2f} µs/cycle, ratio {ours / theirs:.2f}")
 
 
 if __name__ == "__main__":

@@ -1,6 +1,7 @@
 """25 s of closed-loop 1 kHz simulation on the simulated clock, beside the same arithmetic in a plain Python loop.
 
-Three variants in rotating rounds (each round starts with the next one), medians:
+Three variants in rotating rounds (each round starts with the next one), medians of the wall time
+and of the process's CPU time (on a shared machine the wall time also holds other jobs' time slices):
 
 - ``rtctl recorded``: :func:`rtctl.scan.session.simulate` (executor, program, sim
   transport, recorder), every signal of every cycle kept;
@@ -210,24 +211,27 @@ def main() -> None:
     else:
         print(f"no plain-loop baseline: {refusal}")
     names = list(variants)
-    times: dict[str, list[float]] = {name: [] for name in names}
+    walls: dict[str, list[float]] = {name: [] for name in names}
+    cpus: dict[str, list[float]] = {name: [] for name in names}
     for r in range(args.rounds):
         for name in names[r % len(names):] + names[:r % len(names)]:
-            t0 = time.perf_counter()
+            c0, t0 = time.process_time(), time.perf_counter()
             variants[name]()
-            times[name].append(time.perf_counter() - t0)
-    medians = {name: statistics.median(values) for name, values in times.items()}
+            walls[name].append(time.perf_counter() - t0)
+            cpus[name].append(time.process_time() - c0)
     print(f"{profile.name}/{result.controller}: {args.seconds:g} s at {1 / profile.scan.period:g} Hz on the "
           f"simulated clock, median of {args.rounds} rotating rounds; fault: {result.fault}")
     cycles = max(len(result.t), 1)
-    for name, median in medians.items():
-        ratio = f", {median / medians['plain loop']:.2f}x the plain loop" if "plain loop" in medians else ""
-        print(f"  {name:<20} {median:.3f} s (best {min(times[name]):.3f} s), {median / cycles * 1e6:.1f} µs per "
-              f"cycle, {args.seconds / median:.0f}x real time{ratio}")
-    if "plain loop" in medians:
-        ratios = [a / b for a, b in zip(times["rtctl recorded"], times["plain loop"])]
-        print(f"rtctl recorded / plain loop: {medians['rtctl recorded'] / medians['plain loop']:.2f}x "
-              f"(per round {min(ratios):.2f}-{max(ratios):.2f}x; goal <= 2x)")
+    for kind, times in (("wall", walls), ("CPU", cpus)):
+        medians = {name: statistics.median(values) for name, values in times.items()}
+        for name, median in medians.items():
+            ratio = f", {median / medians['plain loop']:.2f}x the plain loop" if "plain loop" in medians else ""
+            print(f"  {kind:<4} {name:<20} {median:.3f} s (best {min(times[name]):.3f} s), "
+                  f"{median / cycles * 1e6:.1f} µs per cycle, {args.seconds / median:.0f}x real time{ratio}")
+        if "plain loop" in medians:
+            ratios = [a / b for a, b in zip(times["rtctl recorded"], times["plain loop"])]
+            print(f"rtctl recorded / plain loop, {kind} time: {medians['rtctl recorded'] / medians['plain loop']:.2f}x "
+                  f"(per round {min(ratios):.2f}-{max(ratios):.2f}x; goal <= 2x)")
 
 
 if __name__ == "__main__":
