@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -65,11 +66,27 @@ def test_fc3_and_fc16_share_one_budget_so_a_slow_drive_is_an_io_fault_not_a_watc
     assert loop.stats["disable"]["confirmed"] and loop.emulator["enabled"] is False
 
 
+def _balanced_copy(tmp_path) -> str:
+    """cp1h-cart's tolerant copy starting 3° from upright: the flow balances from the first scan.
+
+    A late reply every 10th scan while the swing-up catches the rod can carry the cart to the travel limit
+    (a held output for each late scan): the default flow does in 2 of 6 simulated 4 s swing-ups with 10 %
+    of the reads lost (`LinkImpairment(drop=0.1)`), as the flow before issue 25's faster swing-up did in
+    3 of 6.  These tests are about the link's counts, so the rod starts where the flow balances it.
+    """
+    path = tmp_path / "cp1h-cart.yaml"
+    text = Path(tolerant_copy("cp1h-cart", tmp_path)).read_text()
+    start = "    pendulum_angle: 180 deg"
+    assert text.count(start) == 1
+    path.write_text(text.replace(start, "    pendulum_angle: 3 deg"))
+    return str(path)
+
+
 @pytest.mark.parametrize("link", LINKS)
 def test_late_replies_are_counted_late_never_crc_errors_and_cost_no_fault(link, tmp_path):
     hog = _hog()
     try:
-        loop = run_closed_loop(tolerant_copy("cp1h-cart", tmp_path), link, 2.0, FaultPlan(late_every=10, late_by=0.01))
+        loop = run_closed_loop(_balanced_copy(tmp_path), link, 2.0, FaultPlan(late_every=10, late_by=0.01))
     finally:
         hog.kill()
         hog.wait()

@@ -69,7 +69,8 @@ def _rtctl(*args):
                           timeout=180)
 
 
-def _short_rod(factor: float) -> str:
+def _rod(factor: float) -> str:
+    """An override scaling the rod's length by ``factor`` (centre of mass and inertia with it)."""
     return (f"plant:\n  params:\n    pendulum_length: {0.25 * factor!r}\n    pendulum_com_distance: "
             f"{0.125 * factor!r}\n    pendulum_inertia: {8.125e-4 * factor ** 2!r}\n")
 
@@ -81,11 +82,11 @@ def _pushed(rate: float) -> str:
 #: case -> (override, duration s, controller, what the verdict must say)
 CASES = {
     "caught and held": ("{}\n", 5.0, "plc-flow", {"outcome": "balanced", "falls": 0}),
-    "never caught": ("{}\n", 2.0, "plc-flow", {"outcome": "never balanced", "falls": 0, "last_catch_s": None}),
+    "never caught": ("{}\n", 1.5, "plc-flow", {"outcome": "never balanced", "falls": 0, "last_catch_s": None}),
     "fell and caught again": (_pushed(3.0), 4.0, "plc-flow", {"outcome": "balanced", "falls": 1,
                                                                "first_catch_s": 0.0}),
     "fell, not caught again": (_pushed(3.0), 1.3, "plc-flow", {"outcome": "fell", "falls": 1}),
-    "fault in the region": (_short_rod(0.867), 5.0, "plc-flow", {"outcome": "fault", "falls": 0}),
+    "fault in the region": (_rod(1.6), 5.0, "plc-flow", {"outcome": "fault", "falls": 0}),
     "fault that is the fall": (_pushed(7.0), 3.0, "lqr-reference", {"outcome": "fell", "falls": 1}),
 }
 

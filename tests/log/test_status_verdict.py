@@ -35,7 +35,8 @@ def test_cp1h_cart_status_shows_region_degrees_millimetres_and_signed_pulse_freq
     profile, executor, program = _ran("cp1h-cart", "plc-flow", 1.0)
     image = executor.image
     shown = StatusFigures(profile.status, profile, image, program).values()
-    assert list(shown) == ["region", "θ", "x", "f"]
+    assert list(shown) == ["region", "θ", "x", "f", "ω0"]
+    assert shown["ω0"] == pytest.approx(program.trace[program.trace_names.index("omega0")])   # rad/s
     assert shown["region"] == ("pendulum", "inverted")[int(program.trace[program.trace_names.index("region")])]
     assert shown["θ"] == pytest.approx(math.degrees(image.inputs[image.input_index("pendulum_angle")]))
     assert shown["x"] == pytest.approx(1e3 * image.inputs[image.input_index("cart_position")])

@@ -96,5 +96,6 @@ def test_push_table_tells_the_fall_and_the_catch_again_and_the_guard_stop(profil
     from rtctl.machines.cp1h_cart import cart_outcomes
 
     pushes = cart_outcomes.push(profile, None, SimOptions(duration=3.0)).data["pushes"]
-    assert pushes["3"]["falls"] == 1 and pushes["3"]["cause"].startswith("fell at 1.01 s, caught again at 1.53 s")
+    assert pushes["3"]["falls"] == 1 and pushes["3"]["cause"].startswith("fell at 1.01 s at the rail (")
+    assert "caught again at 1.53 s (1 fall)" in pushes["3"]["cause"]
     assert pushes["4"]["cause"].startswith("guard stop at ") and not pushes["4"]["recovered"]
