@@ -1,27 +1,33 @@
-"""Campaign throughput, side by side in one run: inline loop vs Dask LocalCluster vs a real two-worker cluster.
+"""Campaign wall time as a user sees it, side by side in one run: rtctl's engines against ``multiprocessing.Pool``.
 
 The same trials (quanser-rip LQR, ``--duration`` s each, pendulum mass ±20 %,
-initial tilt ±3°, noise, link jitter) run
+initial tilt ±3°, noise, link jitter) run, each variant a fresh interpreter
+timed from its start to its exit (imports, the spec, the engine's start, every
+trial, the engine's close; the commands also write the Parquet results and
+print the summary, with ``--no-figures``):
 
-1. in a single-process loop (``Engine(inline=True)``: the baseline),
-2. on a ``distributed.LocalCluster`` of one worker process per core,
-3. on a real cluster: ``dask scheduler`` + two ``dask worker`` processes on
-   127.0.0.1, started here and stopped after;
+1. ``rtctl campaign SPEC --inline``: the single-process loop (the speed-ups' baseline);
+2. ``pool``: ``multiprocessing.Pool(workers).map(run_trial, trials)`` over the
+   same expanded trials, default start method (fork here), rows kept in memory
+   only: the goal's baseline;
+3. ``rtctl campaign SPEC --workers W``: the engine's worker processes;
+4. ``rtctl campaign SPEC --scheduler ADDR``: a ``dask scheduler`` + two
+   ``dask worker`` processes on 127.0.0.1, started once before the rounds
+   (their start-up reported apart);
+5. with ``--baseline-tree DIR``: ``rtctl campaign SPEC --workers W`` run from
+   another source tree (``git archive main | tar -x -C DIR`` and its
+   ``rtctl.egg-info``: before the worker processes, a Dask LocalCluster).
 
-and the three sets of rows must be identical (timings aside).  The engines
-take turns (``--rounds``, rotating order) so that the load of other jobs
-drifts over all of them alike; the best round of each is compared.  Reported:
-wall time of each (cluster start-up apart), the throughput ratio cluster / inline
-(goal >= 1.7 on 2 cores), the machine's own ceiling in the same run (the
-speed-up of bare processes over one on a pure-Python loop, before and after:
-other jobs on the cores lower it), the per-trial overhead beyond the simulation itself
-(``(wall x workers - sum of sim_s) / trials``, goal <= 10 % of the simulated
-work for 10 s trials; under load from other jobs this charges their CPU time
-to the engine, so the worker-side part, ``wall_s - sim_s`` of each row: the
-cached design's copy, the metrics, the row, is shown beside it), trials per second per core and the projection to N
-workers, and the cold set-up (imports, profile, design) a worker pays once.
+Rounds run every variant once in rotating order, so that load from other jobs
+drifts over all alike; the median of the rounds is compared.  Every variant's
+rows must be those of the inline run (timings aside), in every round.  Also
+reported: the simulated work per trial in each (``sim_s``: how fast a trial
+runs in that engine's workers), the machine's own ceiling (the speed-up of
+bare processes over one on a pure-Python loop, before and after the rounds)
+and the cold set-up a worker pays once.
 
-    .venv/bin/python -m benchmarks.bench_campaign [--trials 16] [--duration 10] [--rounds 3]
+    .venv/bin/python -m benchmarks.bench_campaign [--trials 16] [--duration 10] [--rounds 3] [--workers 2]
+        [--baseline-tree DIR]
 """
 
 from __future__ import annotations
@@ -29,7 +35,9 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import pickle
 import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -51,26 +59,50 @@ parameters:
 TIMING = ("worker", "setup_s", "sim_s", "wall_s")
 
 
-def rows_without_timings(path):
+def clean(rows):
+    """Rows without their timings, NaN as None, in trial order (== compares them bit for bit)."""
+    def value(v):
+        return None if isinstance(v, float) and math.isnan(v) else v
+    return sorted(({k: value(v) for k, v in r.items() if k not in TIMING} for r in rows), key=lambda r: r["index"])
+
+
+def matches(reference: list[dict], rows: list[dict]) -> bool:
+    """``rows`` (cleaned) are the reference's, on their own columns (the Pool's rows lack the empty Parquet ones)."""
+    return len(rows) == len(reference) and all({k: ref.get(k) for k in row} == row for ref, row in zip(reference, rows))
+
+
+def pool_run(spec: str, workers: int, rows_file: str) -> None:
+    """The baseline, in its own interpreter: ``multiprocessing.Pool(workers).map(run_trial, trials)``."""
+    import multiprocessing
+
+    from rtctl.campaign.runner import run_trial
+    from rtctl.campaign.spec import load_campaign
+    from rtctl.campaign.trials import expand
+
+    trials = list(expand(load_campaign(spec)))
+    with multiprocessing.Pool(workers) as pool:
+        rows = pool.map(run_trial, trials)
+    with open(rows_file, "wb") as handle:
+        pickle.dump(rows, handle)
+
+
+def timed(argv: list[str], env: dict[str, str], cwd: str) -> float:
+    """Seconds from the start of ``argv`` to its exit (it must succeed)."""
+    start = time.perf_counter()
+    done = subprocess.run(argv, env=env, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    elapsed = time.perf_counter() - start
+    if done.returncode != 0:
+        raise SystemExit(f"bench_campaign: {' '.join(argv[1:4])}... failed: {done.stderr.strip().splitlines()[-1:]}")
+    return elapsed
+
+
+def read_rows(path: str) -> list[dict]:
+    if path.endswith(".pickle"):
+        with open(path, "rb") as handle:
+            return pickle.load(handle)
     from rtctl.campaign.results import read_results
 
-    def clean(value):
-        return None if isinstance(value, float) and math.isnan(value) else value
-    rows = read_results(path).to_pylist()
-    return sorted(({k: clean(v) for k, v in r.items() if k not in TIMING} for r in rows), key=lambda r: r["index"])
-
-
-def timed_run(campaign, trials, out, engine):
-    from rtctl.campaign.execute import run_campaign
-    from rtctl.campaign.results import read_results
-
-    t0 = time.perf_counter()
-    outcome = run_campaign(campaign, trials, out, engine)
-    wall = time.perf_counter() - t0
-    assert outcome.failed == 0, f"{outcome.failed} trials failed"
-    table = read_results(out)
-    sim = sum(table.column("sim_s").to_pylist())
-    return wall, sim, sum(table.column("wall_s").to_pylist())
+    return read_results(path).to_pylist()
 
 
 def _spin(n: int) -> float:
@@ -101,94 +133,99 @@ def cold_setup() -> float:
     return float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout)
 
 
+def variants(spec: str, work: str, workers: int, scheduler: str, tree: str | None):
+    """name -> (label, argv for round r, environment, results path for round r)."""
+    env = dict(os.environ)
+    command = [sys.executable, "-m", "rtctl", "campaign", spec, "--no-figures", "--output"]
+    out = {name: (lambda r, name=name: os.path.join(work, f"{name}-{r}.parquet"))
+           for name in ("inline", "workers", "dask", "tree")}
+    table = {
+        "inline": ("rtctl campaign --inline (1 process)", lambda r: [*command, out["inline"](r), "--inline"], env,
+                   out["inline"]),
+        "pool": (f"multiprocessing.Pool({workers}).map", lambda r: [
+            sys.executable, "-m", "benchmarks.bench_campaign", "--pool-run", spec, "--workers", str(workers),
+            "--rows", os.path.join(work, f"pool-{r}.pickle")], env, lambda r: os.path.join(work, f"pool-{r}.pickle")),
+        "workers": (f"rtctl campaign --workers {workers}", lambda r: [*command, out["workers"](r), "--workers",
+                                                                     str(workers)], env, out["workers"]),
+        "dask": ("rtctl campaign --scheduler (2 dask workers)", lambda r: [*command, out["dask"](r), "--scheduler",
+                                                                           scheduler], env, out["dask"]),
+    }
+    if tree:
+        tree_env = dict(env, PYTHONPATH=tree, RTCTL_PROFILES=os.path.join(tree, "firmware_profiles"))
+        table["tree"] = (f"baseline tree, --workers {workers}", lambda r: [*command, out["tree"](r), "--workers",
+                                                                          str(workers)], tree_env, out["tree"])
+    return table
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trials", type=int, default=16)
     parser.add_argument("--duration", type=float, default=10.0)
-    parser.add_argument("--rounds", type=int, default=3, help="each engine runs every trial this many times")
+    parser.add_argument("--rounds", type=int, default=3, help="each variant runs every trial this many times")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--baseline-tree", metavar="DIR", help="another source tree whose --workers run is timed too")
+    parser.add_argument("--pool-run", metavar="SPEC", help=argparse.SUPPRESS)
+    parser.add_argument("--rows", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.pool_run:
+        pool_run(args.pool_run, args.workers, args.rows)
+        return 0
 
-    from rtctl.campaign.engine import Engine
     from rtctl.campaign.loopback import loopback_cluster
-    from rtctl.campaign.spec import load_campaign
-    from rtctl.campaign.trials import expand
 
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     work = tempfile.mkdtemp(prefix="bench-campaign-")
     try:
         spec = os.path.join(work, "bench.yaml")
         with open(spec, "w") as handle:
             handle.write(SPEC.format(duration=args.duration, trials=args.trials))
-        campaign = load_campaign(spec)
-        trials = expand(campaign)
         cores = os.cpu_count() or 1
         load = os.getloadavg()
         setup = cold_setup()
         ceilings = [ceiling(cores)]
-
         log = open(os.path.join(work, "cluster.log"), "w")
         t0 = time.perf_counter()
-        local = Engine().__enter__()
-        start_local = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        cluster = loopback_cluster(2, log)
-        remote = Engine(scheduler=cluster.__enter__()).__enter__()
-        start_remote = time.perf_counter() - t0
-        engines = {"inline": Engine(inline=True), "local": local, "remote": remote}
-        walls = {name: [] for name in engines}
-        sims = {name: [] for name in engines}
-        on_worker = {name: [] for name in engines}
-        same = {"local": True, "remote": True}
-        try:
+        with loopback_cluster(2, log) as scheduler:
+            start_dask = time.perf_counter() - t0
+            table = variants(spec, work, args.workers, scheduler, args.baseline_tree)
+            names = list(table)
+            walls = {name: [] for name in names}
+            sims = {name: [] for name in names}
+            same = {name: True for name in names}
             for r in range(args.rounds):
-                order = list(engines)[r % 3:] + list(engines)[:r % 3]      # rotate: load drift hits all alike
+                order = names[r % len(names):] + names[:r % len(names)]      # rotate: load drift hits all alike
                 for name in order:
-                    out = os.path.join(work, f"{name}-{r}.parquet")
-                    wall, sim, worker_wall = timed_run(campaign, trials, out, engines[name])
-                    walls[name].append(wall)
-                    sims[name].append(sim)
-                    on_worker[name].append(worker_wall)
-                reference = rows_without_timings(os.path.join(work, f"inline-{r}.parquet"))
-                for name in same:
-                    same[name] &= rows_without_timings(os.path.join(work, f"{name}-{r}.parquet")) == reference
-        finally:
-            local.close()
-            remote.close()
-            cluster.__exit__(None, None, None)
-            log.close()
+                    _, argv, env, path = table[name]
+                    walls[name].append(timed(argv(r), env, here))
+                    rows = read_rows(path(r))
+                    sims[name].append(sum(row["sim_s"] for row in rows))
+                reference = clean(read_rows(table["inline"][3](r)))
+                for name in names:
+                    rows = clean(read_rows(table[name][3](r)))
+                    same[name] &= matches(reference, rows)
+        log.close()
         ceilings.append(ceiling(cores))
         end_load = os.getloadavg()
     finally:
         shutil.rmtree(work, ignore_errors=True)
 
-    n = len(trials)
-    best = {name: min(range(args.rounds), key=lambda r: walls[name][r]) for name in walls}
-    inline_wall = walls["inline"][best["inline"]]
-    print(f"campaign benchmark: {n} trials of {args.duration:g} s (quanser-rip LQR, 1 kHz), {cores} cores, "
-          f"{args.rounds} rounds in rotating order; load average {load[0]:.1f} at start, {end_load[0]:.1f} at end "
-          f"(other jobs share the machine)")
+    n = args.trials
+    wall = {name: statistics.median(walls[name]) for name in names}
+    print(f"campaign benchmark: {n} trials of {args.duration:g} s (quanser-rip LQR, 1 kHz), {args.workers} workers, "
+          f"{cores} cores, {args.rounds} rounds in rotating order, each variant a fresh interpreter timed to its "
+          f"exit; load average {load[0]:.1f} at start, {end_load[0]:.1f} at end (other jobs share the machine)")
     print(f"cold set-up of one process (imports, profile, LQR design): {setup:.2f} s, paid once per worker")
     print(f"what the machine gives now: {cores} bare processes on a pure-Python loop run "
           f"{ceilings[0]:.2f}x / {ceilings[1]:.2f}x faster than one (before / after); that is the ceiling "
           f"of any engine here")
-    print(f"{'engine (best round)':<34}{'wall s':>9}{'trials/s':>10}{'per core':>10}{'vs inline':>11}"
-          f"{'overhead/trial':>16}{'on worker':>11}   all rounds, wall s")
-    for name, label, workers in (("inline", "inline loop (1 process)", 1), ("local", f"LocalCluster ({cores} workers)",
-                                 cores), ("remote", "dask scheduler + 2 dask workers", 2)):
-        wall, sim = walls[name][best[name]], sims[name][best[name]]
-        overhead = (wall * workers - sim) / n
-        local_overhead = (on_worker[name][best[name]] - sim) / sim
-        print(f"{label:<34}{wall:>9.2f}{n / wall:>10.2f}{n / wall / workers:>10.2f}{inline_wall / wall:>10.2f}x"
-              f"{1e3 * overhead:>10.1f} ms {100 * overhead / (sim / n):>4.1f}%{100 * local_overhead:>10.1f}%   "
-              + " ".join(f"{w:.1f}" for w in walls[name]))
-    print(f"cluster start-up (not in the wall times): LocalCluster {start_local:.1f} s, "
-          f"scheduler + 2 workers {start_remote:.1f} s")
-    print("simulated work per trial (best round): " + ", ".join(
-        f"{name} {sims[name][best[name]] / n:.3f} s" for name in walls))
-    print(f"results identical to the inline loop in every round: LocalCluster {same['local']}, "
-          f"two-worker cluster {same['remote']}")
-    rate = n / walls["local"][best["local"]] / cores
-    print("projection (per-core rate of the LocalCluster, linear; Dask's scheduler handles ~1000s of tasks/s, "
-          "far above this): " + ", ".join(f"{w} workers {w * rate:.1f} trials/s" for w in (2, 8, 32, 128)))
+    print(f"{'variant (median of rounds)':<46}{'wall s':>8}{'vs inline':>11}{'pool/this':>11}{'sim s/trial':>13}"
+          f"   all rounds, wall s")
+    for name in names:
+        label = table[name][0]
+        print(f"{label:<46}{wall[name]:>8.2f}{wall['inline'] / wall[name]:>10.2f}x{wall['pool'] / wall[name]:>10.2f}x"
+              f"{statistics.median(sims[name]) / n:>13.3f}   " + " ".join(f"{w:.2f}" for w in walls[name]))
+    print(f"the two-worker Dask cluster's own start-up (before the rounds, not in its wall times): {start_dask:.1f} s")
+    print("rows identical to the inline run in every round: " + ", ".join(f"{name} {same[name]}" for name in names))
     return 0 if all(same.values()) else 1
 
 

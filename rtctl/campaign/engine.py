@@ -1,11 +1,12 @@
-"""Dask distributed as the engine for trials: a LocalCluster on this machine, or an existing cluster.
+"""Where trials run: worker processes on this machine, or a Dask cluster of any size.
 
-``Engine()`` starts a :class:`distributed.LocalCluster` bound to 127.0.0.1,
-one single-threaded worker process per core (no dashboard; the HTTP servers on
-127.0.0.1 too); ``Engine(scheduler=
-"tcp://HOST:8786")`` connects to a cluster started with ``dask scheduler`` /
-``dask worker`` (or dask-kubernetes, dask-jobqueue: anything with a scheduler
-address).  ``Engine(inline=True)`` runs the same functions one after the other
+``Engine()`` runs them on one worker process per core of this machine
+(:class:`rtctl.campaign.pool.ProcessPool`: forked from a fork server, one item
+at a time each, no Dask; as fast as ``multiprocessing.Pool``, see
+docs/campaigns.md); ``Engine(scheduler="tcp://HOST:8786")`` connects to a
+Dask cluster started with ``dask scheduler`` / ``dask worker`` (or
+dask-kubernetes, dask-jobqueue: anything with a scheduler address), for many
+machines.  ``Engine(inline=True)`` runs the same functions one after the other
 in this process (the baseline of the benchmark, and what library calls get
 when no engine is in use).
 
@@ -13,8 +14,8 @@ Work is handed over as a function and an iterable of picklable items (read
 as it is needed, a few per worker thread ahead); :meth:`Engine.completed`
 yields ``(index, ok, value)`` as items finish (``value`` is the result, or the
 exception it raised), :meth:`Engine.map` returns the results in order.  A worker that dies has its items rerun on another
-worker by the scheduler (the nanny restarts it); an item that keeps killing
-workers comes back as failed.  :func:`run_trials` is what experiments call:
+worker (the pool forks a fresh one; on a cluster the scheduler reruns them); an
+item that keeps killing workers comes back as failed.  :func:`run_trials` is what experiments call:
 it uses the engine a command put in place with :func:`using`, else runs inline.
 """
 
@@ -22,9 +23,8 @@ from __future__ import annotations
 
 import contextlib
 import itertools
-import logging
 import os
-import signal
+import pickle
 import uuid
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any
@@ -43,16 +43,16 @@ class Engine:
     Parameters
     ----------
     scheduler
-        Address of a running Dask scheduler (``tcp://HOST:8786``); None starts a LocalCluster.
+        Address of a running Dask scheduler (``tcp://HOST:8786``); None runs on worker processes here.
     workers
-        LocalCluster worker processes (default: one per core).
+        Worker processes on this machine (default: one per core).
     inline
-        Run in this process, one item after the other (no Dask).
+        Run in this process, one item after the other.
     lazy
-        Start the cluster at the first submission, not on entry (commands whose
-        experiments may not hand over any trials).  A lazy engine without a
-        ``scheduler`` runs inline when Dask is not installed (the lean runtime
-        install of a Pi: ``rtctl sim`` and ``rtctl tune`` still work there).
+        Start at the first submission, not on entry (commands whose experiments
+        may not hand over any trials).  Only a ``scheduler`` needs Dask: the
+        lean runtime install of a Pi runs ``rtctl sim`` and ``rtctl tune`` on
+        the worker processes too.
     """
 
     def __init__(self, scheduler: str | None = None, workers: int | None = None, inline: bool = False,
@@ -64,7 +64,7 @@ class Engine:
         self.inline = inline
         self.lazy = lazy
         self.client = None
-        self.cluster = None
+        self.pool = None
 
     # -- life cycle -------------------------------------------------------------------------
     def __enter__(self) -> Engine:
@@ -76,37 +76,36 @@ class Engine:
         self.close()
 
     def start(self) -> None:
-        """Start the LocalCluster or connect to the scheduler (no-op when inline or started)."""
-        if self.inline or self.client is not None:
+        """Start the worker processes' fork server (returns at once) or connect to the scheduler.
+
+        A no-op when inline or started.  Commands call it before they load the
+        spec, so that the fork server's imports overlap theirs.
+        """
+        if self.inline or self.client is not None or self.pool is not None:
+            return
+        if not self.scheduler:
+            from rtctl.campaign.pool import ProcessPool
+
+            self.pool = ProcessPool(self.workers)
+            self.pool.start()
             return
         try:
-            from distributed import Client, LocalCluster
+            from distributed import Client
         except ImportError:
-            if self.lazy and not self.scheduler:
-                self.inline = True
-                return
-            raise ConfigError("campaigns need Dask: pip install 'rtctl[campaign]'") from None
-        if self.scheduler:
-            try:
-                self.client = Client(self.scheduler, timeout="10s")
-            except (OSError, TimeoutError) as exc:
-                raise ConfigError(f"--scheduler {self.scheduler}: cannot connect: {exc}") from None
-            return
-        # Ctrl-C reaches the whole process group: each worker process ignores it (dask_setup below,
-        # run in the worker at start), and this process stops the cluster in order on its KeyboardInterrupt
-        self.cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
-                                    host="127.0.0.1", dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR,
-                                    preload=[__name__])
-        self.client = Client(self.cluster)
+            raise ConfigError("--scheduler needs Dask: pip install 'rtctl[campaign]'") from None
+        try:
+            self.client = Client(self.scheduler, timeout="10s")
+        except (OSError, TimeoutError) as exc:
+            raise ConfigError(f"--scheduler {self.scheduler}: cannot connect: {exc}") from None
 
     def close(self) -> None:
-        """Close the client and, if this engine started it, the cluster."""
+        """Stop the worker processes or close the client (the cluster itself runs on)."""
         if self.client is not None:
             self.client.close()
             self.client = None
-        if self.cluster is not None:
-            self.cluster.close()
-            self.cluster = None
+        if self.pool is not None:
+            self.pool.close()
+            self.pool = None
 
     @property
     def parallelism(self) -> int:
@@ -114,7 +113,7 @@ class Engine:
         if self.inline:
             return 1
         self.start()
-        return max(1, sum(self.client.nthreads().values()))
+        return self.pool.workers if self.pool else max(1, sum(self.client.nthreads().values()))
 
     @property
     def local_workers(self) -> int:
@@ -127,22 +126,25 @@ class Engine:
             return "inline (this process)"
         if self.scheduler:
             return f"Dask scheduler {self.scheduler} ({self.parallelism} worker threads)"
-        return f"Dask LocalCluster on 127.0.0.1 ({self.workers} worker processes)"
+        return f"{self.workers} worker processes on this machine"
 
     def worker_pids(self) -> dict[str, int]:
-        """Worker address -> process id (for tests that kill one)."""
+        """Worker name (a cluster's: its address) -> process id (for tests that kill one)."""
         self.start()
-        return self.client.run(os.getpid)
+        return self.pool.pids() if self.pool else self.client.run(os.getpid)
 
     def ship(self, files: dict[str, dict[str, bytes]]) -> None:
         """Make a user's own modules (``{folder: {relative path: bytes}}``) importable on every worker.
 
-        A no-op inline and for no files.  See :mod:`rtctl.campaign.shipping`.
+        A no-op inline and for no files.  The worker processes on this machine
+        import them from the folders themselves; a cluster's workers get copies
+        (:mod:`rtctl.campaign.shipping`).
         """
         if not files or self.inline:
             return
         self.start()
-        if self.inline:         # a lazy engine without Dask turned inline: the files are here already
+        if self.pool:
+            self.pool.ship(list(files))
             return
         from rtctl.campaign.shipping import UserModules
 
@@ -153,18 +155,21 @@ class Engine:
                   key: Callable[[Any], str] | None = None) -> Iterator[tuple[int, bool, Any]]:
         """Run ``function(item)`` for each item; yield ``(index, ok, result or exception)`` as each finishes.
 
-        ``items`` is read as it is needed: at most :data:`IN_FLIGHT` items per
-        worker thread are on the cluster at a time, so a long (lazy) stream
-        is never held whole and its first results come back at once.
-        ``key(item)`` names an item's task on the cluster (unique per item;
-        default a counter).
+        ``items`` is read as it is needed: one item per worker process here, at
+        most :data:`IN_FLIGHT` items per worker thread on a cluster, so a long
+        (lazy) stream is never held whole and its first results come back at
+        once.  ``key(item)`` names an item's task on the cluster (unique per
+        item; default a counter).
         """
         stream = iter(items)
         first = next(stream, _END)
         if first is _END:
             return
         stream = itertools.chain((first,), stream)
-        self.start()  # a lazy engine without Dask turns inline here
+        self.start()
+        if self.pool:
+            yield from self.pool.completed(function, stream)
+            return
         if self.inline:
             for i, item in enumerate(stream):
                 try:
@@ -188,8 +193,10 @@ class Engine:
             entry = next(numbered, None)
             if entry is not None:
                 i, item = entry
-                future = self.client.submit(function, item, key=f"{key(item)}-{tag}" if key else f"rtctl-{tag}-{i}",
-                                            pure=False)
+                # as bytes: the scheduler unpickles a task's arguments, and it may not have the user's modules that a
+                # trial's profile holds (only the workers get them, shipped); the worker unpickles them in call_pickled
+                future = self.client.submit(call_pickled, pickle.dumps((function, item)),
+                                            key=f"{key(item)}-{tag}" if key else f"rtctl-{tag}-{i}", pure=False)
                 pending[future.key] = (i, future)
                 finished.add(future)
 
@@ -212,12 +219,10 @@ class Engine:
             return run_trials(function, items)
 
 
-def dask_setup(worker) -> None:
-    """Preload hook of the LocalCluster's worker processes: leave Ctrl-C to the process that started them."""
-    try:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-    except ValueError:          # not the worker process's main thread: nothing to do
-        pass
+def call_pickled(payload: bytes) -> Any:
+    """``function(item)`` of a pickled ``(function, item)`` (a cluster's task, see :meth:`Engine.completed`)."""
+    function, item = pickle.loads(payload)
+    return function(item)
 
 
 def reason(exc: BaseException) -> str:

@@ -36,7 +36,9 @@ def loopback_cluster(workers: int = 2, log: IO | None = None, timeout: float = 6
     address = f"tcp://127.0.0.1:{port}"
     dask = os.path.join(os.path.dirname(sys.executable), "dask")
     loopback = ["--no-dashboard", "--dashboard-address", "127.0.0.1:0"]
-    output = dict(stdout=log or subprocess.DEVNULL, stderr=subprocess.STDOUT)
+    # the workers import what this process can (its sys.path), as a cluster's workers have the same install
+    environment = dict(os.environ, PYTHONPATH=os.pathsep.join(entry or os.getcwd() for entry in sys.path))
+    output = dict(stdout=log or subprocess.DEVNULL, stderr=subprocess.STDOUT, env=environment)
     processes = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port), *loopback],
                                   **output)]
     try:

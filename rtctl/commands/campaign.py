@@ -1,8 +1,8 @@
-"""``rtctl campaign SPEC.yaml``: a robustness campaign or parameter sweep on Dask.
+"""``rtctl campaign SPEC.yaml``: a robustness campaign or parameter sweep on worker processes or Dask.
 
 Loads and validates the spec, expands its trials, runs those not yet in the
-results (``--output``, default ``results/NAME.parquet``) on a LocalCluster of
-this machine (``--workers``, default one per core), on an existing cluster
+results (``--output``, default ``results/NAME.parquet``) on worker processes of
+this machine (``--workers``, default one per core), on an existing Dask cluster
 (``--scheduler tcp://HOST:8786``) or in this process (``--inline``), with a
 progress bar; then prints the summary (success rate per controller, the worst
 cases and the ``rtctl sim`` command that reruns each) and writes the figures.
@@ -31,7 +31,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, help="seed of the campaign's draws (over the spec's)")
     parser.add_argument("--time-limit", help="wall time per trial before it is stopped as failed, e.g. '60 s'")
     engine = parser.add_mutually_exclusive_group()
-    engine.add_argument("--workers", type=int, help="LocalCluster worker processes (default: one per core)")
+    engine.add_argument("--workers", type=int, help="worker processes on this machine (default: one per core)")
     engine.add_argument("--scheduler", metavar="tcp://HOST:8786", help="run on this Dask scheduler's cluster")
     engine.add_argument("--inline", action="store_true", help="run in this process, one trial after the other")
     parser.add_argument("--figures", metavar="PREFIX", help="figure files PREFIX-success.png, PREFIX-metrics.png "
@@ -60,6 +60,9 @@ def main(args: argparse.Namespace) -> int:
                  if value is not None}
     if args.trials is not None and args.trials < 1:
         raise ConfigError(f"--trials: expected >= 1, found {args.trials}")
+    engine = Engine(scheduler=args.scheduler, workers=args.workers, inline=args.inline)
+    if not args.scheduler:
+        engine.start()      # the worker processes' fork server imports while this process loads the spec
     campaign = load_campaign(args.spec, overrides)
     trials = expand(campaign, args.trials)
     output = args.output or default_output(campaign)
@@ -67,7 +70,6 @@ def main(args: argparse.Namespace) -> int:
     if args.figures and not args.no_figures:
         for suffix in ("-success.png", "-metrics.png"):
             check_writable("--figures", args.figures + suffix)
-    engine = Engine(scheduler=args.scheduler, workers=args.workers, inline=args.inline)
     check_memory(campaign, len(trials), engine.local_workers)
     bar = Progress(label=campaign.spec.name, stream=sys.stderr)
 
@@ -77,7 +79,7 @@ def main(args: argparse.Namespace) -> int:
 
     started = time.monotonic()
     interrupted = False
-    with engine:
+    with engine:            # a scheduler is connected to here, once the spec and the outputs are checked
         print(f"campaign {campaign.spec.name}: {len(trials)} trials of {campaign.spec.duration:g} s "
               f"({', '.join(campaign.controllers)}) on {campaign.profile.name}, {engine.describe()}; "
               f"results {output}", file=sys.stderr)

@@ -33,7 +33,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--plot", metavar="FILE", help="write a PNG of the runs")
     parser.add_argument("--campaign", metavar="SPEC", help="rerun one trial of this campaign spec (with --trial)")
     parser.add_argument("--trial", type=int, help="index of the campaign trial to rerun")
-    parser.add_argument("--workers", type=int, help="Dask LocalCluster workers for repeated trials (default: cores)")
+    parser.add_argument("--workers", type=int, help="worker processes for repeated trials (default: cores)")
     parser.add_argument("--scheduler", metavar="tcp://HOST:8786", help="run repeated trials on this Dask cluster")
 
 

@@ -40,8 +40,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--error-unit", choices=("rad", "deg"), default="rad", help="unit of e in J_e")
     parser.add_argument("--seed", type=int, default=0, help="seed of the search's random directions")
     parser.add_argument("--workers", type=int,
-                        help="candidates per round, run in parallel on a Dask LocalCluster of that many worker "
-                             "processes (default 2; with --scheduler: the cluster's worker threads)")
+                        help="candidates per round, run in parallel on that many worker processes of this machine "
+                             "(default 2; with --scheduler: the cluster's worker threads)")
     parser.add_argument("--scheduler", metavar="tcp://HOST:8786", help="run the trials on this Dask cluster")
     parser.add_argument("--inline", action="store_true", help="run the trials in this process")
     parser.add_argument("--output", metavar="FILE", help="write the override YAML here (default: stdout)")

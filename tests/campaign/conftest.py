@@ -1,4 +1,4 @@
-"""Small campaign specs and one shared two-worker LocalCluster for the campaign tests."""
+"""Small campaign specs, two worker processes on this machine and a two-worker Dask cluster for the campaign tests."""
 
 from __future__ import annotations
 
@@ -43,8 +43,20 @@ def quanser_spec(tmp_path):
 
 
 @pytest.fixture(scope="module")
-def cluster_engine():
+def pool_engine():
+    """The engine of ``--workers 2``: two worker processes on this machine."""
     from rtctl.campaign.engine import Engine
 
     with Engine(workers=2) as engine:
+        yield engine
+
+
+@pytest.fixture(scope="module")
+def dask_engine(tmp_path_factory):
+    """The engine of ``--scheduler``: ``dask scheduler`` and two ``dask worker`` processes on 127.0.0.1."""
+    from rtctl.campaign.engine import Engine
+    from rtctl.campaign.loopback import loopback_cluster
+
+    with open(tmp_path_factory.mktemp("dask") / "cluster.log", "w") as log, loopback_cluster(2, log) as address, \
+            Engine(scheduler=address) as engine:
         yield engine

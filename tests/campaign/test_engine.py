@@ -1,5 +1,5 @@
-"""The Dask engine: a LocalCluster and a real two-worker cluster give the inline results bit for bit;
-a killed worker's trials are rerun elsewhere; results resume and read back with pandas."""
+"""The engines: worker processes on this machine and a real two-worker Dask cluster give the inline results
+bit for bit; a killed worker's trials are rerun elsewhere; results resume and read back with pandas."""
 
 import os
 import signal
@@ -36,11 +36,11 @@ def run(spec, out, engine, trials=None):
     return outcome, deterministic(read_results(out).to_pylist())
 
 
-def test_local_cluster_matches_inline_and_resumes(quanser_spec, tmp_path, cluster_engine, inline_rows):
+def test_worker_processes_match_inline_and_resume(quanser_spec, tmp_path, pool_engine, inline_rows):
     out = str(tmp_path / "r.parquet")
-    first, _ = run(quanser_spec, out, cluster_engine, trials=1)
+    first, _ = run(quanser_spec, out, pool_engine, trials=1)
     assert (first.total, first.ran, first.skipped, first.failed) == (4, 4, 0, 0)
-    second, rows = run(quanser_spec, out, cluster_engine)          # a rerun skips the finished trials
+    second, rows = run(quanser_spec, out, pool_engine)          # a rerun skips the finished trials
     assert (second.total, second.ran, second.skipped) == (8, 4, 4)
     assert rows == inline_rows
     frame = pandas.read_parquet(out)
@@ -50,11 +50,28 @@ def test_local_cluster_matches_inline_and_resumes(quanser_spec, tmp_path, cluste
     assert len(workers) == 2, workers                      # both worker processes ran trials
 
 
-def test_a_killed_worker_has_its_trials_rerun_elsewhere(quanser_spec, tmp_path, cluster_engine, inline_rows):
+@pytest.fixture
+def dask_cluster(tmp_path):
+    """``dask scheduler`` and two ``dask worker`` processes on 127.0.0.1, stopped after the test."""
+    with open(tmp_path / "cluster.log", "w") as log, loopback_cluster(2, log) as address:
+        yield address
+
+
+@pytest.fixture(params=["processes", "dask"])
+def killable_engine(request, pool_engine):
+    """Each engine whose worker a test may kill: the worker processes here, a cluster of its own."""
+    if request.param == "processes":
+        yield pool_engine
+        return
+    with Engine(scheduler=request.getfixturevalue("dask_cluster")) as engine:
+        yield engine
+
+
+def test_a_killed_worker_has_its_trials_rerun_elsewhere(quanser_spec, tmp_path, killable_engine, inline_rows):
     campaign = load_campaign(quanser_spec)
     trials = expand(campaign)
     out = str(tmp_path / "killed.parquet")
-    pids = cluster_engine.worker_pids()
+    pids = killable_engine.worker_pids()
     victim = next(iter(pids.values()))
     killed = []
 
@@ -63,52 +80,82 @@ def test_a_killed_worker_has_its_trials_rerun_elsewhere(quanser_spec, tmp_path, 
             os.kill(victim, signal.SIGKILL)
             killed.append(victim)
 
-    outcome = run_campaign(campaign, trials, out, cluster_engine, progress)
+    outcome = run_campaign(campaign, trials, out, killable_engine, progress)
     assert killed and outcome.ran == 8 and outcome.failed == 0
     rows = deterministic(read_results(out).to_pylist())
     assert rows == inline_rows
-    assert victim not in cluster_engine.worker_pids().values()     # it did die (and its nanny restarted it)
+    assert victim not in killable_engine.worker_pids().values()     # it did die (a fresh worker, or none, is there)
 
 
-@pytest.fixture
-def dask_cluster(tmp_path):
-    """``dask scheduler`` and two ``dask worker`` processes on 127.0.0.1, stopped after the test."""
-    with open(tmp_path / "cluster.log", "w") as log, loopback_cluster(2, log) as address:
-        yield address
-
-
-def test_two_worker_cluster_matches_inline(quanser_spec, tmp_path, dask_cluster, inline_rows):
-    with Engine(scheduler=dask_cluster) as engine:
-        assert engine.parallelism == 2
-        _, rows = run(quanser_spec, str(tmp_path / "cluster.parquet"), engine)
+def test_two_worker_cluster_matches_inline(quanser_spec, tmp_path, dask_engine, inline_rows):
+    assert dask_engine.parallelism == 2
+    _, rows = run(quanser_spec, str(tmp_path / "cluster.parquet"), dask_engine)
     assert rows == inline_rows
 
 
-def test_tuning_rounds_on_the_cluster_match_inline(cluster_engine):
+def test_tuning_rounds_on_the_worker_processes_match_inline(pool_engine):
     from rtctl.machines.quanser_rip import tuning
 
     start = dict(tuning.SEED_START)
     args = dict(max_trials=3, seed=2, workers=2, duration=0.5)
     inline = tuning.tune("quanser-rip", "lqr", "lqr", start, **args)
-    remote = tuning.tune("quanser-rip", "lqr", "lqr", start, engine=cluster_engine, **args)
+    remote = tuning.tune("quanser-rip", "lqr", "lqr", start, engine=pool_engine, **args)
     assert remote.history == inline.history and remote.best == inline.best
 
 
-def test_a_lazy_engine_without_dask_runs_inline_and_a_campaign_engine_says_what_to_install(monkeypatch):
-    """The Pi's lean install has no Dask: `rtctl sim` / `rtctl tune` run their trials inline; a campaign names the extra."""
+def test_worker_processes_need_no_dask_and_a_scheduler_says_what_to_install(monkeypatch):
+    """The Pi's lean install has no Dask: `rtctl sim`, `rtctl tune` and `--workers` run on worker processes all
+    the same; only `--scheduler` names the extra."""
     import sys
 
     from rtctl.errors import ConfigError
 
     monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed -> ImportError
-    with Engine(lazy=True) as engine:
-        assert [value for _, ok, value in engine.completed(abs, [-1, -2]) if ok] == [1, 2]
-        assert engine.inline and engine.client is None
-    with pytest.raises(ConfigError, match=r"pip install 'rtctl\[campaign\]'"):
-        Engine().start()
+    with Engine(workers=2, lazy=True) as engine:
+        assert sorted(value for _, ok, value in engine.completed(abs, [-1, -2, -3]) if ok) == [1, 2, 3]
+        ran = {value for _, ok, value in engine.completed(pid_of, range(4)) if ok}
+        assert not engine.inline and engine.client is None and os.getpid() not in ran
+        assert ran <= set(engine.worker_pids().values())
+    with pytest.raises(ConfigError, match=r"--scheduler needs Dask: pip install 'rtctl\[campaign\]'"):
+        Engine(scheduler="tcp://127.0.0.1:1").start()
 
 
-def test_results_arrive_on_the_engines_own_client_while_a_newer_clients_loop_is_busy(cluster_engine):
+def pid_of(item: int) -> int:
+    """The process id of the worker that ran this item (``item``: unused)."""
+    return os.getpid()
+
+
+def kill_own_process(item: int) -> int:
+    """Kill the worker process that runs item 0; return the others."""
+    if item == 0:
+        os.kill(os.getpid(), signal.SIGKILL)
+    return item
+
+
+def test_an_item_that_kills_every_worker_comes_back_failed_and_the_others_run(pool_engine):
+    from rtctl.campaign.engine import reason
+    from rtctl.campaign.pool import ALLOWED_FAILURES
+
+    before = set(pool_engine.worker_pids().values())
+    results = {index: (ok, value) for index, ok, value in pool_engine.completed(kill_own_process, range(6))}
+    ok, value = results.pop(0)
+    assert not ok and reason(value).startswith("KilledWorker: the trial's worker process died every time")
+    assert f"died {ALLOWED_FAILURES + 1} times" in str(value)
+    assert results == {i: (True, i) for i in range(1, 6)}
+    after = set(pool_engine.worker_pids().values())
+    assert len(after) == 2 and after != before                  # the killed worker was replaced
+
+
+def test_items_left_behind_by_an_abandoned_stream_do_not_reach_the_next_one(pool_engine):
+    import time
+
+    first = pool_engine.completed(time.sleep, [0.0, 0.5, 0.5, 0.5])
+    next(first)
+    first.close()                                    # as run_trials does when an item fails
+    assert sorted(value for _, ok, value in pool_engine.completed(abs, [-7, -8, -9]) if ok) == [7, 8, 9]
+
+
+def test_results_arrive_on_the_engines_own_client_while_a_newer_clients_loop_is_busy(dask_engine):
     """Another client opened after the engine's (the process's default one, as in a notebook) has its event
     loop held busy: the engine's results must still come, through its own client's loop.  (Waiting on the
     default client's loop, they came only when that loop was free again: seconds late in the benchmark.)"""
@@ -128,7 +175,7 @@ def test_results_arrive_on_the_engines_own_client_while_a_newer_clients_loop_is_
         done = threading.Event()
         other.loop.add_callback(hold)
         assert held.wait(10.0)
-        results = sorted(value for _, ok, value in cluster_engine.completed(abs, [-1, -2, -3]) if ok)
+        results = sorted(value for _, ok, value in dask_engine.completed(abs, [-1, -2, -3]) if ok)
         came_while_held = not freed.is_set()
         done.set()
     assert results == [1, 2, 3]

@@ -96,7 +96,7 @@ def test_trials_are_built_as_they_run_and_rows_stream(small_spec, monkeypatch, t
                                                                            .sort_by("index").to_pylist()]
 
 
-def test_the_cluster_takes_a_stream_a_few_items_ahead(cluster_engine):
+def test_the_worker_processes_take_a_stream_a_few_items_ahead(pool_engine):
     taken = []
 
     def items():
@@ -104,7 +104,7 @@ def test_the_cluster_takes_a_stream_a_few_items_ahead(cluster_engine):
             taken.append(i)
             yield -i
 
-    results = cluster_engine.completed(abs, items())
+    results = pool_engine.completed(abs, items())
     index, ok, value = next(results)
     ahead = len(taken)
     assert ok and value == index and ahead < 200            # the first result came back before the stream ended

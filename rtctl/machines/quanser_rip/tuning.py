@@ -15,7 +15,7 @@ stops after ``k_max`` trials (30) or when ``J_e,min`` reaches the threshold
 descending gradient" is implemented as a seeded random-direction descent:
 each round draws ``workers`` candidates around the best set (log-scale
 steps for the weights, linear for orders and δ), the campaign engine
-(:mod:`rtctl.campaign.engine`: a Dask LocalCluster, a cluster, or this
+(:mod:`rtctl.campaign.engine`: worker processes, a Dask cluster, or this
 process) simulates them in parallel, the best candidate is kept if it lowers
 the cost, and the step halves after a round without improvement.  The rounds
 and their candidates depend only on ``seed`` and ``workers``, not on the engine.

@@ -1,0 +1,205 @@
+"""Worker processes on this machine for the campaign engine: one item at a time per worker, over its own pipe.
+
+What ``--workers N`` runs on (and ``rtctl tune``, ``rtctl sim``'s experiments)
+when no ``--scheduler`` is given.  The workers are forked from a
+``multiprocessing`` fork server that has imported the trial runner once
+(:data:`PRELOAD`), so a worker is ready in milliseconds and a killed one is
+replaced as fast; the fork server is started by :meth:`ProcessPool.start`,
+which returns at once, so its imports overlap the caller's own work (loading
+and expanding the spec).  The workers themselves are forked at the first item.
+
+Each worker holds one item at a time: the next item is handed to it when its
+result comes back, so the trials spread evenly whatever their length, and a
+worker that dies (killed, out of memory, a crash in C code) had exactly one
+item, which is handed to a fresh worker; an item that was on a worker that
+died more than :data:`ALLOWED_FAILURES` times comes back as failed with a
+:class:`KilledWorker` (Dask's rule, its ``allowed-failures`` default).
+Workers ignore SIGINT: Ctrl-C at a terminal reaches the whole process group,
+and the process that owns the pool stops it (:meth:`ProcessPool.close`).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import pickle
+import signal
+from collections import deque
+from collections.abc import Callable, Iterable, Iterator
+from multiprocessing.connection import Connection, wait
+from typing import Any
+
+#: modules the fork server imports once, so that every worker forked from it starts with them
+PRELOAD = ["rtctl.campaign.runner"]
+#: deaths of a worker an item may be on before it comes back failed (as Dask's ``allowed-failures``)
+ALLOWED_FAILURES = 3
+#: s a worker has to exit after it is told to, before it is terminated
+EXIT_GRACE = 5.0
+
+
+class KilledWorker(Exception):
+    """An item was on a worker that died more than :data:`ALLOWED_FAILURES` times."""
+
+
+def _serve(conn: Connection, folders: list[str]) -> None:
+    """A worker: run each ``(function, item)`` received and send back ``(ok, result or exception)``."""
+    from rtctl import plugins
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    for folder in folders:
+        plugins.add_shipped(folder, folder)
+    while True:
+        try:
+            data = conn.recv_bytes()
+        except (EOFError, OSError):
+            return
+        try:
+            message = pickle.loads(data)
+            if message is None:
+                return
+            kind, payload = message
+            if kind == "ship":
+                for folder in payload:
+                    plugins.add_shipped(folder, folder)
+                continue
+            function, item = payload
+            reply = (True, function(item))
+        except Exception as exc:
+            reply = (False, exc)
+        try:
+            conn.send(reply)
+        except Exception as exc:     # a result or an exception that does not pickle: its reason travels
+            conn.send((False, RuntimeError(f"{type(exc).__name__}: {exc}")))
+
+
+class _Worker:
+    """One worker process and the parent's end of its pipe."""
+
+    def __init__(self, context, folders: list[str]) -> None:
+        self.conn, child = context.Pipe()
+        self.process = context.Process(target=_serve, args=(child, folders), daemon=True, name="rtctl-worker")
+        self.process.start()
+        child.close()
+
+    def stop(self, graceful: bool) -> None:
+        """Tell the worker to exit (graceful) or terminate it; wait for it either way."""
+        if graceful:
+            try:
+                self.conn.send(None)
+            except OSError:
+                pass
+            self.process.join(EXIT_GRACE)
+        if self.process.is_alive():
+            self.process.terminate()
+        self.process.join()
+        self.conn.close()
+
+
+class ProcessPool:
+    """``workers`` worker processes on this machine (see the module docstring).
+
+    Parameters
+    ----------
+    workers
+        Worker processes (items that run at the same time).
+    """
+
+    def __init__(self, workers: int) -> None:
+        self.workers = workers
+        self.context = multiprocessing.get_context("forkserver")
+        self.slots: list[_Worker | None] = [None] * workers
+        self.folders: list[str] = []
+
+    def start(self) -> None:
+        """Start the fork server and its imports in the background (returns at once)."""
+        from multiprocessing import forkserver
+
+        self.context.set_forkserver_preload(PRELOAD)
+        forkserver.ensure_running()
+
+    def worker(self, slot: int) -> _Worker:
+        """The live worker of ``slot``, forked now if it has none or its process died."""
+        worker = self.slots[slot]
+        if worker is None or not worker.process.is_alive():
+            if worker is not None:
+                worker.stop(graceful=False)
+            worker = self.slots[slot] = _Worker(self.context, self.folders)
+        return worker
+
+    def pids(self) -> dict[str, int]:
+        """Worker name -> process id (each worker started if it is not)."""
+        return {f"worker-{slot}": self.worker(slot).process.pid for slot in range(self.workers)}
+
+    def ship(self, folders: Iterable[str]) -> None:
+        """Put these folders first on every worker's ``sys.path`` as the profile's own modules (now and later)."""
+        new = [folder for folder in folders if folder not in self.folders]
+        self.folders.extend(new)
+        for worker in self.slots:
+            if new and worker is not None and worker.process.is_alive():
+                worker.conn.send(("ship", new))
+
+    def completed(self, function: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[tuple[int, bool, Any]]:
+        """Yield ``(index, ok, result or exception)`` for each item as it finishes (items read as needed)."""
+        stream = enumerate(items)
+        retry: deque[tuple[int, Any]] = deque()
+        deaths: dict[int, int] = {}
+        busy: dict[int, tuple[int, Any]] = {}        # slot -> (index, item) on its worker
+
+        def hand(slot: int) -> None:
+            entry = retry.popleft() if retry else next(stream, None)
+            if entry is None:
+                return
+            message = ("run", (function, entry[1]))
+            try:
+                self.worker(slot).conn.send(message)
+            except OSError:                        # it died since it was last seen alive: a fresh one
+                self.slots[slot].stop(graceful=False)
+                self.slots[slot] = None
+                self.worker(slot).conn.send(message)
+            busy[slot] = entry
+
+        try:
+            for slot in range(self.workers):
+                hand(slot)
+            while busy:
+                waiting = {}
+                for slot in busy:
+                    worker = self.slots[slot]
+                    waiting[worker.conn] = waiting[worker.process.sentinel] = slot
+                seen = set()
+                for ready in wait(list(waiting)):
+                    slot = waiting[ready]
+                    if slot in seen:                # both its pipe and its sentinel were ready
+                        continue
+                    seen.add(slot)
+                    index, item = busy.pop(slot)
+                    reply = receive(self.slots[slot].conn)
+                    if reply is None:                   # the worker died with this item
+                        deaths[index] = deaths.get(index, 0) + 1
+                        if deaths[index] <= ALLOWED_FAILURES:
+                            retry.appendleft((index, item))
+                            hand(slot)
+                            continue
+                        reply = (False, KilledWorker(f"item {index}: its worker died {deaths[index]} times"))
+                    hand(slot)
+                    yield index, *reply
+        finally:
+            for slot in busy:                        # abandoned items: their workers go, fresh ones come
+                self.slots[slot].stop(graceful=False)
+                self.slots[slot] = None
+
+    def close(self) -> None:
+        """Stop every worker (they finish nothing: an item still running is abandoned)."""
+        for slot, worker in enumerate(self.slots):
+            if worker is not None:
+                worker.stop(graceful=True)
+                self.slots[slot] = None
+
+
+def receive(conn: Connection) -> tuple[bool, Any] | None:
+    """A worker's reply, or None when its process is gone (its sentinel was ready with nothing on the pipe)."""
+    if not conn.poll():
+        return None
+    try:
+        return conn.recv()
+    except (EOFError, OSError):
+        return None
