@@ -15,7 +15,10 @@ item, which is handed to a fresh worker; an item that was on a worker that
 died more than :data:`ALLOWED_FAILURES` times comes back as failed with a
 :class:`KilledWorker` (Dask's rule, its ``allowed-failures`` default).
 Workers ignore SIGINT: Ctrl-C at a terminal reaches the whole process group,
-and the process that owns the pool stops it (:meth:`ProcessPool.close`).
+and the process that owns the pool stops it (:meth:`ProcessPool.close`).  As
+with any ``multiprocessing`` start method but fork, a worker imports the
+calling script's ``__main__`` again, so a script that starts an engine needs
+the ``if __name__ == "__main__":`` guard (the ``rtctl`` command has it).
 """
 
 from __future__ import annotations
