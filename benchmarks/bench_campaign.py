@@ -28,6 +28,10 @@ and the cold set-up a worker pays once.
 
     .venv/bin/python -m benchmarks.bench_campaign [--trials 16] [--duration 10] [--rounds 3] [--workers 2]
         [--baseline-tree DIR]
+    .venv/bin/python -m benchmarks.bench_campaign --worker-threads [--trials 6] [--rounds 2]
+
+``--worker-threads`` measures instead why a trial runs slower in a Dask worker
+(:func:`beside_the_trial`).
 """
 
 from __future__ import annotations
@@ -105,6 +109,58 @@ def read_rows(path: str) -> list[dict]:
     return read_results(path).to_pylist()
 
 
+def cpu_of(trial) -> tuple[float, float]:
+    """(CPU s of the thread that ran ``run_trial(trial)``, CPU s of its whole process meanwhile)."""
+    from rtctl.campaign.runner import run_trial
+
+    process, thread = time.process_time(), time.thread_time()
+    run_trial(trial)
+    return time.thread_time() - thread, time.process_time() - process
+
+
+def beside_the_trial(spec: str, trials: int, rounds: int) -> dict[str, list[tuple[float, float]]]:
+    """Why a trial is slower in a Dask worker: the CPU its process spends on other threads while it runs.
+
+    One worker at a time (no two engines compete), ``trials`` per round after a
+    warm-up trial, rounds in rotating order: this engine's worker process, a Dask
+    LocalCluster worker (what ``--workers`` was before), and the same with Dask's
+    statistical profiler off (``distributed.worker.profile.enabled``).  CPU
+    time, unlike wall time, is barely moved by other jobs on the machine.
+    """
+    import logging
+
+    import dask
+    from distributed import Client, LocalCluster
+
+    from rtctl.campaign.pool import ProcessPool
+    from rtctl.campaign.spec import load_campaign
+    from rtctl.campaign.trials import expand
+
+    items = list(expand(load_campaign(spec), trials + 1))
+
+    def pool() -> list:
+        engine = ProcessPool(1)
+        engine.start()
+        try:
+            return [v for _, _, v in engine.completed(cpu_of, items)][1:]
+        finally:
+            engine.close()
+
+    def dask_worker(profile: bool) -> list:
+        with dask.config.set({"distributed.worker.profile.enabled": profile}), \
+                LocalCluster(n_workers=1, threads_per_worker=1, host="127.0.0.1", dashboard_address=None,
+                             silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+            return [client.submit(cpu_of, t, pure=False).result() for t in items][1:]
+
+    runs = {"worker process (--workers)": pool, "Dask worker (before)": lambda: dask_worker(True),
+            "Dask worker, profiler off": lambda: dask_worker(False)}
+    out: dict[str, list[tuple[float, float]]] = {name: [] for name in runs}
+    for r in range(rounds):
+        for name in list(runs)[r % 3:] + list(runs)[:r % 3]:
+            out[name] += runs[name]()
+    return out
+
+
 def _spin(n: int) -> float:
     t0 = time.perf_counter()
     x = 0
@@ -164,6 +220,8 @@ def main() -> int:
     parser.add_argument("--rounds", type=int, default=3, help="each variant runs every trial this many times")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--baseline-tree", metavar="DIR", help="another source tree whose --workers run is timed too")
+    parser.add_argument("--worker-threads", action="store_true", help="only measure the CPU a worker process "
+                        "spends beside its trial, here and in a Dask worker (why trials run slower there)")
     parser.add_argument("--pool-run", metavar="SPEC", help=argparse.SUPPRESS)
     parser.add_argument("--rows", help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -179,6 +237,13 @@ def main() -> int:
         spec = os.path.join(work, "bench.yaml")
         with open(spec, "w") as handle:
             handle.write(SPEC.format(duration=args.duration, trials=args.trials))
+        if args.worker_threads:
+            for name, cpu in beside_the_trial(spec, args.trials, args.rounds).items():
+                thread = statistics.median(a for a, _ in cpu)
+                beside = statistics.median(b - a for a, b in cpu)
+                print(f"{name:<28} trial thread {thread:.3f} s CPU; the process's other threads meanwhile "
+                      f"{1e3 * beside:.1f} ms ({100 * beside / thread:.1f} %), median of {len(cpu)} trials")
+            return 0
         cores = os.cpu_count() or 1
         load = os.getloadavg()
         setup = cold_setup()

@@ -2,8 +2,8 @@
 
 ``Engine()`` runs them on one worker process per core of this machine
 (:class:`rtctl.campaign.pool.ProcessPool`: forked from a fork server, one item
-at a time each, no Dask; as fast as ``multiprocessing.Pool``, see
-docs/campaigns.md); ``Engine(scheduler="tcp://HOST:8786")`` connects to a
+at a time each, no Dask: the model of ``multiprocessing.Pool``, measured
+against it in ``bench_campaign``); ``Engine(scheduler="tcp://HOST:8786")`` connects to a
 Dask cluster started with ``dask scheduler`` / ``dask worker`` (or
 dask-kubernetes, dask-jobqueue: anything with a scheduler address), for many
 machines.  ``Engine(inline=True)`` runs the same functions one after the other
