@@ -50,6 +50,11 @@ class RuntimeFault(RtctlError, RuntimeError):
     exit_code = 4
 
 
+#: exit code of ``rtctl run`` when its housekeeping process (log, status line, HMI, dashboard) was lost
+#: during the run: the scan went on or safe-stopped per ``scan.housekeeping_lost``, with one warning line
+HOUSEKEEPING_LOST_EXIT = 5
+
+
 class FieldError(ConfigError):
     """A settings dataclass refuses a combination of its fields (raised in ``__post_init__``).
 

@@ -20,6 +20,7 @@ import sys
 from rtctl.errors import InfeasibleError, RtctlError
 from rtctl.profile.schema import Realtime, Watchdog
 from rtctl.scan import doctor_checks as checks
+from rtctl.scan.doctor_housekeeping import housekeeping
 from rtctl.scan.latency_test import LatencyResult, Verdict, measure_latency, verdict
 from rtctl.scan.stats import COARSE_NOTE, FINE_HALF_US, format_figure
 
@@ -111,6 +112,7 @@ def system_checks(profile, period: float, realtime: Realtime, urls: list[str]) -
     links = profile.io.links if profile else None
     backend = profile.io.backend if profile else "sim"
     results.extend(checks.devices(links, backend, urls))
+    results.append(housekeeping(profile))
     return results
 
 

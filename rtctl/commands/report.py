@@ -148,7 +148,8 @@ def run_lines(data, info) -> list[str]:
         units = dict(zip(info["columns"], info["units"]))
         last = "  ".join(f"{name.removesuffix(WRITTEN)}={data[name][-1]:g}"
                          + (f" {units[name]}" if units.get(name, "1") != "1" else "") for name in written)
-        lines.append(f"written last ({'the safe outputs' if state else 'last row'}): {last}")
+        safe = state and state != "lost"           # lost: the runtime was killed, no safe outputs were logged
+        lines.append(f"written last ({'the safe outputs' if safe else 'last row'}): {last}")
     if info.get("events_logged") or info.get("events"):     # a log from before events says nothing of them
         lines += report_lines(info["events"])
     for problem in info.get("problems", ()):

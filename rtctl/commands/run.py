@@ -5,7 +5,11 @@ with the statistics table and the outputs it left (the safe outputs).
 The last line says whether the drive confirmed the disable at close (links
 with a drive to disable); one that did not is the warning ``disable not
 confirmed``, and exit 4 when its last reply still said enabled.
-Exit 0 after a stop, 4 after a fault (with the reason) or a drive left enabled, 2 for bad input
+The logger, the status line, the HMI server and the dashboard run in a
+housekeeping process of their own (:mod:`rtctl.scan.handoff`); the scan
+process runs the scan alone.
+Exit 0 after a stop, 4 after a fault (with the reason) or a drive left enabled, 5 when the
+housekeeping process was lost during the run (``scan.housekeeping_lost``), 2 for bad input
 (profile, flags, output paths, everything :func:`rtctl.scan.preflight.preflight`
 checks: all before anything starts), 3 when the link could not be opened.
 """
@@ -17,13 +21,13 @@ import json
 import signal
 import sys
 
-from rtctl.errors import ConfigError, RuntimeFault
-from rtctl.log.status import LiveStatus, StatusFigures
+from rtctl.errors import HOUSEKEEPING_LOST_EXIT, ConfigError, RuntimeFault
 from rtctl.log.settle import SettleVerdict
 from rtctl.log.verdict import BalanceVerdict
 from rtctl.plant import require
 from rtctl.profile.loader import load_profile, merge_overrides, read_override
 from rtctl.retain.store import RetainStore
+from rtctl.scan.handoff import Handoff
 from rtctl.scan.lifecycle import State
 from rtctl.commands.arguments import check_writable, seconds
 from rtctl.log.fileformat import format_of
@@ -99,26 +103,20 @@ def main(args: argparse.Namespace) -> int:
             warn(message)
         budget = None if args.fast else check_feasible(profile, transport, args.controller)
         verdict = BalanceVerdict.for_profile(profile) or SettleVerdict.for_profile(profile)
-        housekeepers = _housekeepers(profile, args) + ([verdict] if verdict else [])
+        link = _handoff(profile, args, retain)
+        housekeepers = ([link] if link else []) + ([verdict] if verdict else [])
         executor = build_executor(profile, program, transport, simulated=args.fast, duration_s=args.duration,
                                   realtime=not args.no_rt, warn=warn, housekeepers=housekeepers,
                                   retained=retained)
-        if retain is not None:
-            retain.attach(executor)
         # kept until the process exits: a SIGTERM during shutdown must not kill the final report
         _install_signals(executor)
-        figures = StatusFigures(profile.status, profile, executor.image, program)
-        status = None if (args.no_status or args.fast) else LiveStatus(executor, program, sys.stderr, figures=figures)
-        try:
-            _print_start(profile, program, transport, budget, args)
-            if status:
-                status.start()
-            state = executor.run()
-        finally:
-            if status:
-                status.stop()
+        _print_start(profile, program, transport, budget, args)
+        state = executor.run()
     if retain is not None:
         retain.save(program, executor.cycle, state.value)
+    lost = link.lost if link is not None else None
+    if lost is not None:
+        warn(f"housekeeping lost: {lost} (scan.housekeeping_lost: {profile.scan.housekeeping_lost})")
     shutdown = getattr(transport, "shutdown", None)   # a user transport may predate it
     if shutdown is not None and not shutdown.confirmed:
         warn(f"disable not confirmed: {shutdown.text}")
@@ -131,22 +129,23 @@ def main(args: argparse.Namespace) -> int:
     print(f"{state.value}: {executor.fault_reason or executor.stop_reason}; outputs left at the safe state: {outputs}")
     if executor.realtime_applied:
         print(f"real-time set-up: {', '.join(executor.realtime_applied)}")
-    for keeper in housekeepers:
-        if hasattr(keeper, "dropped"):
-            print(f"log: {keeper.rows} rows written to {keeper.path}, {keeper.dropped} samples dropped")
-        if hasattr(keeper, "figures"):
-            hmi = keeper.figures()
-            codes = ", ".join(f"exception {code}: {n}" for code, n in hmi["refused_by_code"].items())
-            print(f"hmi: {hmi['changes']} changes applied, {hmi['refused']} requests refused"
-                  f"{f' ({codes})' if codes else ''}, {hmi['connections_refused']} connections refused")
-        if hasattr(keeper, "answers"):
-            print(_web_line(keeper.answers()))
+    reported = link.reported if link is not None else {}
+    if "log" in reported:
+        log = reported["log"]
+        print(f"log: {log['rows']} rows written to {log['path']}, {log['dropped']} samples dropped")
+    if "hmi" in reported:
+        hmi = reported["hmi"]
+        codes = ", ".join(f"exception {code}: {n}" for code, n in hmi["refused_by_code"].items())
+        print(f"hmi: {hmi['changes']} changes applied, {hmi['refused']} requests refused"
+              f"{f' ({codes})' if codes else ''}, {hmi['connections_refused']} connections refused")
+    if "web" in reported:
+        print(_web_line(reported["web"]))
     io_status = _io_status(transport)
     print("I/O: " + "  ".join(f"{name}={count}" for name, count in io_status.items()))
     if verdict is not None:
         verdict.fault = executor.fault_reason if state is State.FAULT else None
         print(f"verdict: {verdict.text()}")
-    if args.log:
+    if args.log and lost is None:
         _print_log_figure(args.log, profile)
     if args.stats_json:
         _write_stats(args.stats_json, {
@@ -155,9 +154,8 @@ def main(args: argparse.Namespace) -> int:
             "raw_written": list(executor.image.raw_outputs), "warnings": warnings,
             "realtime": executor.realtime_applied, "budget": budget, "io_status": io_status,
             "verdict": verdict.result() if verdict is not None else None,
-            "hmi": next((k.figures() for k in housekeepers if hasattr(k, "figures")), None),
-            "web": next((k.answers() for k in housekeepers if hasattr(k, "answers")), None),
-            "retain": retain.figures() if retain is not None else None,
+            "hmi": reported.get("hmi"), "web": reported.get("web"),
+            "retain": _retain_figures(retain, reported.get("retain")), "housekeeping_lost": lost,
             "disable": None if shutdown is None else {"confirmed": shutdown.confirmed, "enabled": shutdown.enabled,
                                                       "text": shutdown.text}})
     if shutdown is not None:
@@ -166,6 +164,8 @@ def main(args: argparse.Namespace) -> int:
         raise RuntimeFault(executor.fault_reason)
     if shutdown is not None and shutdown.enabled:
         raise RuntimeFault(f"the drive is still enabled after the run: {shutdown.text}")
+    if lost is not None:
+        return HOUSEKEEPING_LOST_EXIT
     return 0
 
 
@@ -195,28 +195,32 @@ def _write_stats(path: str, figures: dict) -> None:
         sys.stderr.write(f"rtctl run: warning: --stats-json {path}: not written: {exc.strerror or exc}\n")
 
 
-def _housekeepers(profile, args) -> list:
-    """The data logger (--log), the profile's HMI server and its web dashboard, as executor housekeepers.
+def _handoff(profile, args, retain) -> Handoff | None:
+    """The housekeeping process of this run (logger, status line, HMI server, dashboard), or None without them.
 
     The HMI server runs with real-time runs only: on the simulated clock
     (``--fast``) scan time runs many times faster than an operator's, and the
     run ends before a client could connect.
     """
-    keepers = []
-    if args.log:
-        from rtctl.log.recorder import Recorder
+    options = {"log": args.log, "controller": args.controller or profile.controller,
+               "hmi": profile.hmi is not None and not args.no_hmi and not args.fast,
+               "status": not (args.no_status or args.fast),
+               "retain": retain is not None and retain.write,
+               "linger": profile.web.linger if profile.web is not None else 0.0}
+    if not (options["log"] or options["hmi"] or options["status"] or profile.web is not None):
+        return None
+    return Handoff(profile, options, profile.scan.housekeeping_lost)
 
-        keepers.append(Recorder.for_profile(args.log, profile, controller=args.controller or profile.controller))
-    if profile.hmi is not None and not args.no_hmi and not args.fast:
-        from rtctl.hmi.server import HmiServer
 
-        keepers.append(HmiServer(profile.hmi, where=profile.path, controller=args.controller or profile.controller,
-                                 announce=lambda line: print(line, flush=True)))
-    if profile.web is not None:
-        from rtctl.web.dashboard import WebDashboard
-
-        keepers.append(WebDashboard(profile.web, profile, args.controller or profile.controller, audit=sys.stderr))
-    return keepers
+def _retain_figures(retain, online: dict | None) -> dict | None:
+    """The retain file's figures: the scan process's (restore, the stop's write) and the online changes' writes."""
+    if retain is None:
+        return None
+    figures = retain.figures()
+    if online:
+        figures["writes"] += online["writes"]
+        figures["failures"] += online["failures"]
+    return figures
 
 
 def _print_log_figure(log_path: str, profile) -> None:

@@ -56,6 +56,7 @@ from rtctl.errors import ConfigError
 from rtctl.log import fileformat
 from rtctl.log.events import RunEvents, sidecar
 from rtctl.profile.schema import LogConfig
+from rtctl.scan.lifecycle import State
 
 #: rows formatted per string operation, and the pause after each, so the drain
 #: thread never holds the interpreter lock for long while the scan waits for it
@@ -304,7 +305,9 @@ class Recorder:
         """Record the safe outputs the executor wrote on leaving ACTIVE, drain, write the end marker, fsync, close.
 
         Idempotent.  The end marker holds how the run ended (``state``, ``reason``,
-        ``cycles``, ``duration``) when the recorder ran under an executor.
+        ``cycles``, ``duration``) when the recorder ran under an executor; after
+        the scan process was killed (state ``lost``, in the housekeeping
+        process) there are no safe outputs to record, the rows end where it did.
         """
         if self._thread is None:
             return
@@ -316,9 +319,10 @@ class Recorder:
         end: dict[str, Any] = {"rows": self.rows, "dropped": self.dropped, "complete": True}
         executor = self._executor
         if executor is not None:
-            self.lossless = True  # the ring is empty: the last row always fits
-            self.on_cycle(executor.cycle, executor.t, executor.image, executor.program)
-            self._drain()
+            if executor.state is not State.LOST:    # a killed runtime wrote no safe outputs: no last row
+                self.lossless = True  # the ring is empty: the last row always fits
+                self.on_cycle(executor.cycle, executor.t, executor.image, executor.program)
+                self._drain()
             self._write_events()
             reason = executor.fault_reason or executor.stop_reason or ""
             end.update(rows=self.rows, state=executor.state.value, reason=reason[:fileformat.MAX_REASON],

@@ -132,6 +132,9 @@ class ScanConfig:
     period: float = quantity("s", minimum=1e-4, maximum=1.0, doc="scan period")
     watchdog: Watchdog = option(Watchdog())
     realtime: Realtime = option(Realtime())
+    housekeeping_lost: Literal["continue", "safe-stop"] = option(
+        "safe-stop", doc="when the housekeeping process (log, status line, HMI, dashboard) is lost during a run: "
+                         "safe-stop ends the run with the safe outputs; continue keeps controlling to the end")
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -19,7 +19,7 @@ import threading
 from multiprocessing.connection import Connection
 from typing import Any
 
-from rtctl.errors import TransportError
+from rtctl.errors import ConfigError, TransportError
 
 #: s a child may take from its start to its "ready" answer
 STARTUP_TIMEOUT = 30.0
@@ -53,19 +53,22 @@ class ChildProcess:
         """True from :meth:`start` until :meth:`kill`."""
         return self.process is not None
 
-    def start(self, setup: Any, where: str) -> Any:
+    def start(self, setup: Any, where: str, pass_fds: tuple[int, ...] = ()) -> Any:
         """Start the child, send it ``setup``, wait for its ready answer; return the answer's payload.
 
         A child that does not answer within STARTUP_TIMEOUT, exits, or answers
         an error is killed, and the reason raised as a TransportError prefixed
-        by ``where``.
+        by ``where``; one that answers ``("failed", "config" | "transport",
+        text)`` (the housekeeping process, whose own start-up checks failed) is
+        killed and ``text`` raised as that ConfigError or TransportError.
+        ``pass_fds`` are more descriptors the child inherits (shared memory).
         """
         ours, theirs = socket.socketpair()
         if self.send_timeout is not None:
             ours.setsockopt(socket.SOL_SOCKET, socket.SO_SNDTIMEO, struct.pack("ll", int(self.send_timeout), 0))
         env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
         self.process = subprocess.Popen([sys.executable, "-m", self.module, str(theirs.fileno())],
-                                        pass_fds=(theirs.fileno(),), env=env, stdin=subprocess.DEVNULL)
+                                        pass_fds=(theirs.fileno(), *pass_fds), env=env, stdin=subprocess.DEVNULL)
         theirs.close()
         self.conn = Connection(ours.detach())
         message = ("error", f"{self.what} did not start within {STARTUP_TIMEOUT:g} s")
@@ -75,6 +78,9 @@ class ChildProcess:
                 message = self.conn.recv()
         except (EOFError, OSError):
             message = ("error", f"{self.what} process exited at start-up")
+        if message[0] == "failed":
+            self.kill()
+            raise (ConfigError if message[1] == "config" else TransportError)(message[2])
         if message[0] != "ready":
             self.kill()
             raise TransportError(f"{where}: {message[1]}")

@@ -2,6 +2,8 @@
 
 ``CONFIGURED`` → ``ACTIVE`` → ``STOPPED`` or ``FAULT``.  Outputs are written only
 while ``ACTIVE``; entering ``STOPPED`` or ``FAULT`` writes the safe outputs once.
+``LOST`` is never the executor's: it is what the housekeeping process
+(:mod:`rtctl.housekeeping`) records when the scan process ended without a stop.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ class State(enum.Enum):
     ACTIVE = "active"
     STOPPED = "stopped"
     FAULT = "fault"
+    LOST = "lost"
 
 
 class CycleStatus(enum.IntEnum):

@@ -169,7 +169,8 @@ class WebDashboard:
         if self._child.running:
             try:
                 self._publish()
-                self._child.conn.send(("stop",))
+                lost = self._executor.state is State.LOST     # the scan process was killed
+                self._child.conn.send(("stop", self._executor.stop_reason) if lost else ("stop",))
             except (OSError, ValueError):
                 pass
             if self.config.linger > 0:
@@ -282,7 +283,6 @@ class WebDashboard:
         self._child.conn.send(("status", self.status()))
 
     def _bridge_loop(self) -> None:
-        self._bridge_priority()
         refresh = self.config.refresh
         next_publish = time.monotonic()
         while not self._stopping.is_set():
@@ -300,22 +300,6 @@ class WebDashboard:
                 log.warning("web dashboard process ended or stopped reading; the dashboard is off")
                 self._child.kill()
                 return
-
-    def _bridge_priority(self) -> None:
-        """In a real-time run, SCHED_FIFO one below the scan (priority inversion through the GIL).
-
-        The bridge holds the interpreter lock for short stretches; on a loaded host a SCHED_OTHER
-        thread can be preempted while holding it, and the scan, however high its priority, then
-        waits until that thread runs again.  One level below the scan it is never preempted by
-        ordinary processes, and the scan still preempts it.  It sleeps between refreshes.
-        """
-        realtime = self._executor.realtime
-        if realtime is None or realtime.priority is None or not hasattr(os, "sched_setscheduler"):
-            return
-        try:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(max(1, realtime.priority - 1)))
-        except OSError:
-            pass        # the scan's own set-up has warned already when SCHED_FIFO is refused
 
     def _handle(self, message: tuple) -> None:
         kind = message[0]

@@ -17,6 +17,7 @@ from rtctl.log.recorder import Recorder, log_info, read_log
 from rtctl.profile.loader import load_profile
 from rtctl.profile.schema import LogConfig
 from tests.hmi.harness import PROFILE, ProportionalProgram, Run, wait_for
+from tests.processes import housekeeping_pid
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
@@ -150,10 +151,15 @@ def test_sigterm_leaves_a_complete_log(tmp_path, suffix):
 
 
 def test_sigkill_leaves_a_log_valid_up_to_the_last_flush(tmp_path):
+    """Both processes of the run killed (the recorder's, the housekeeping process, first): no end marker.
+
+    (A SIGKILL of the scan process alone leaves a complete log: tests/scan/test_housekeeping_run.py.)
+    """
     path = tmp_path / "kill.rlog"
     process = _start_run(path)
     try:
         _wait_for_rows(path, rows=200)
+        os.kill(housekeeping_pid(process.pid), signal.SIGKILL)
         process.kill()
         process.wait(30)
     finally:

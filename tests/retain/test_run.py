@@ -19,6 +19,7 @@ from pymodbus.client import ModbusTcpClient
 from rtctl.retain.file import PAUSE_VARIABLE, RetainFileError, read_record, temp_path
 from tests.conftest import REPO, tolerant_copy
 from tests.hmi.harness import wait_for
+from tests.processes import housekeeping_pid
 
 FLOAT32 = ModbusTcpClient.DATATYPE.FLOAT32
 NAMES = ("k_arm", "k_pendulum", "k_arm_rate", "k_pendulum_rate", "voltage_limit")
@@ -124,6 +125,7 @@ def test_an_hmi_change_survives_a_restart_and_a_kill_during_the_write_keeps_the_
     complete = file.read_bytes()
 
     # 2. the next start restores them; a second change is killed (SIGKILL) between the temp file and the rename
+    #    (the housekeeping process writes it, the HMI bridge's: both processes of the run are killed)
     with Runtime(tmp_path, pause=120) as run:
         line = run.wait_line("retain: ")
         assert line.startswith(f"retain: restored 5 values from {file} (written ") and line.endswith(
@@ -136,6 +138,7 @@ def test_an_hmi_change_survives_a_restart_and_a_kill_during_the_write_keeps_the_
         temp = temp_path(file)
         wait_for(lambda: _complete(temp), 30.0, "the write's complete temp file")   # fsynced; the writer pauses
         in_flight = [read_record(temp)["values"][n] for n in NAMES]
+        os.kill(housekeeping_pid(run.process.pid), signal.SIGKILL)
         _, err = run.finish(signal.SIGKILL)
     assert in_flight == [*second, 18.0], err
     assert run.process.returncode == -signal.SIGKILL
