@@ -1,7 +1,8 @@
 """The runtime's own Modbus TCP server, for HMI and SCADA access while it runs.
 
 :class:`HmiServer` is an executor housekeeper.  Three parts, none of them in
-the scan's way:
+the scan's way (in ``rtctl run`` the first two run in the housekeeping
+process, :mod:`rtctl.housekeeping`, against its mirror of the executor):
 
 * in the scan thread, ``on_cycle`` copies the mapped image and trace values of
   the cycle into a preallocated list under a sequence counter (a few list

@@ -153,7 +153,10 @@ def main(argv: list[str]) -> int:
     try:
         host.start()
     except RtctlError as exc:
-        conn.send(("failed", "config" if isinstance(exc, ConfigError) else "transport", str(exc)))
+        try:
+            conn.send(("failed", "config" if isinstance(exc, ConfigError) else "transport", str(exc)))
+        except OSError:
+            pass    # the scan process is gone
         return 1
     conn.send(("ready", None))
     host.run(parent)

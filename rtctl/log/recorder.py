@@ -34,6 +34,11 @@ the rest is drained, the end marker written and the file fsync'ed, so the log
 is complete; after SIGKILL it is valid up to the last flush (the reader drops
 a partial last row).
 
+In ``rtctl run`` the recorder runs in the housekeeping process
+(:mod:`rtctl.housekeeping`), against its mirror of the executor fed from the
+scan's rows in shared memory; a SIGKILL of the scan process then loses nothing
+the ring held, and the end marker says ``state: lost``.
+
 Under an executor the run's events (fault, stop, overruns, I/O holds, online
 changes, refusals, acknowledges) are written with the rows, see
 :mod:`rtctl.log.events`.

@@ -8,7 +8,9 @@ degrees, the cart position in mm, the signed pulse frequency) or, for a
 profile without them, the program's ``status()``, which the program contract
 says is safe to call off the scan thread.  It never takes a lock the scan uses
 and never writes anything the scan reads; all formatting happens here, off
-the scan thread.
+the scan thread.  In ``rtctl run`` it runs in the housekeeping process
+(:mod:`rtctl.housekeeping`): the executor it reads is the mirror there, and
+``program.status()`` is what the scan published, at most once a second.
 """
 
 from __future__ import annotations

@@ -37,12 +37,17 @@ class ChildProcess:
     send_timeout
         s a send may block before it fails (a child that stopped reading);
         None: no limit.
+    startup_timeout
+        s the child may take from its start to its "ready" answer (longer for
+        a child that starts children of its own).
     """
 
-    def __init__(self, module: str, what: str, send_timeout: float | None = None) -> None:
+    def __init__(self, module: str, what: str, send_timeout: float | None = None,
+                 startup_timeout: float = STARTUP_TIMEOUT) -> None:
         self.module = module
         self.what = what
         self.send_timeout = send_timeout
+        self.startup_timeout = startup_timeout
         self.process: subprocess.Popen | None = None
         self.conn: Connection | None = None
         #: one kill at a time: the run's stop and an operator's (or a test's) kill may come together
@@ -56,7 +61,7 @@ class ChildProcess:
     def start(self, setup: Any, where: str, pass_fds: tuple[int, ...] = ()) -> Any:
         """Start the child, send it ``setup``, wait for its ready answer; return the answer's payload.
 
-        A child that does not answer within STARTUP_TIMEOUT, exits, or answers
+        A child that does not answer within ``startup_timeout``, exits, or answers
         an error is killed, and the reason raised as a TransportError prefixed
         by ``where``; one that answers ``("failed", "config" | "transport",
         text)`` (the housekeeping process, whose own start-up checks failed) is
@@ -71,10 +76,10 @@ class ChildProcess:
                                         pass_fds=(theirs.fileno(), *pass_fds), env=env, stdin=subprocess.DEVNULL)
         theirs.close()
         self.conn = Connection(ours.detach())
-        message = ("error", f"{self.what} did not start within {STARTUP_TIMEOUT:g} s")
+        message = ("error", f"{self.what} did not start within {self.startup_timeout:g} s")
         try:
             self.conn.send(setup)
-            if self.conn.poll(STARTUP_TIMEOUT):
+            if self.conn.poll(self.startup_timeout):
                 message = self.conn.recv()
         except (EOFError, OSError):
             message = ("error", f"{self.what} process exited at start-up")
@@ -119,13 +124,14 @@ class ChildProcess:
 def child_setup(argv: list[str], niceness: int) -> tuple[Connection, Any] | None:
     """The child's side of :meth:`ChildProcess.start`: ``(connection, set-up message)``.
 
-    Lowers the child's CPU priority by ``niceness`` (so that on a busy host the
-    scheduler prefers the scan even when it is not SCHED_FIFO), opens the socket
-    whose descriptor is ``argv[1]`` and reads the set-up; None when the runtime
-    closed its end first.
+    Lowers the child's CPU priority to ``niceness`` (so that on a busy host the
+    scheduler prefers the scan even when it is not SCHED_FIFO; the same for an
+    endpoint started by the housekeeping process, itself niced, as by the
+    scan's), opens the socket whose descriptor is ``argv[1]`` and reads the
+    set-up; None when the runtime closed its end first.
     """
     try:
-        os.nice(niceness)
+        os.nice(max(0, niceness - os.getpriority(os.PRIO_PROCESS, 0)))
     except OSError:
         pass
     conn = Connection(int(argv[1]))

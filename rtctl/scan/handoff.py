@@ -37,7 +37,7 @@ import math
 import struct
 import time
 
-from rtctl.scan.child_process import ChildProcess
+from rtctl.scan.child_process import STARTUP_TIMEOUT, ChildProcess
 from rtctl.scan.control_block import POSTED, STOP, ControlBlock
 from rtctl.scan.lifecycle import State
 from rtctl.scan.rings import FINAL_STATE, FINISHED, HEADER_BYTES, HEARTBEAT, READ, WRITTEN, SharedRing
@@ -88,7 +88,9 @@ class Handoff:
         self.reported: dict = {}
         self.ring: SharedRing | None = None
         self.control: ControlBlock | None = None
-        self._child = ChildProcess("rtctl.housekeeping.process", "housekeeping process")
+        # it starts the HMI and web endpoints (each up to STARTUP_TIMEOUT) before it answers
+        self._child = ChildProcess("rtctl.housekeeping.process", "housekeeping process",
+                                   startup_timeout=3 * STARTUP_TIMEOUT)
         self._executor = None
         self._request = None
 

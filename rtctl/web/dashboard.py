@@ -1,7 +1,9 @@
 """The web dashboard of a running executor (a housekeeper), served from a process of its own.
 
 Three parts, as for the HMI server (:mod:`rtctl.hmi.server`), none of them
-in the scan's way:
+in the scan's way (in ``rtctl run`` the first two run in the housekeeping
+process, :mod:`rtctl.housekeeping`, against its mirror of the executor, fed
+from the scan's one row per cycle in shared memory):
 
 * in the scan thread, ``on_cycle`` writes the cycle's row into a
   :class:`~rtctl.web.feed.FeedRing` (cycle, time, wake-up latency, program

@@ -75,9 +75,9 @@ async def _serve(setup: dict, conn: Connection, sock: socket.socket) -> None:
             while conn.poll(0):
                 message = conn.recv()
                 hub.on_message(message)
-                if message[0] == "stop":    # ("stop",) or ("stop", why the runtime is gone)
+                if message[0] == "stop":
                     loop.remove_reader(conn.fileno())
-                    shut_down(message[1] if len(message) > 1 else None)
+                    shut_down()
                     return
         except (EOFError, OSError):
             loop.remove_reader(conn.fileno())

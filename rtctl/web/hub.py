@@ -9,7 +9,10 @@ Fed by the runtime's bridge over one pipe (see :mod:`rtctl.web.endpoint`):
 ``("done", id, result)``
     the scan's verdict on a change or a stop request;
 ``("stop",)``
-    the run ended: the last status has been sent.
+    the run ended: the last status has been sent;
+``("stop", why)``
+    the scan process ended without a stop (the housekeeping process saw it
+    killed): the pages show the run *gone*, with ``why``.
 
 To the runtime it sends, beside writes, stops, refusals and events,
 ``("answers", figures)``: the counts of its refusals, busy answers and errors
@@ -156,7 +159,7 @@ class Hub:
             if future is not None and not future.done():
                 future.set_result(message[2])
         elif kind == "stop":
-            self.end()
+            self.end(message[1] if len(message) > 1 else None)
 
     def send_answers(self) -> None:
         """Send the runtime the counts of refusals, busy answers and errors so far."""

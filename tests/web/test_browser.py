@@ -32,6 +32,7 @@ import time
 
 import pytest
 
+from tests.processes import child_pid, housekeeping_pid
 from tests.web.browser import OVERRIDE, browser_beside_run, browser_missing, screenshot_target
 
 pytestmark = pytest.mark.skipif(browser_missing() is not None, reason=str(browser_missing()))
@@ -205,14 +206,10 @@ def test_a_technician_watches_tunes_and_stops_the_run(session):
 
 
 def _web_process(run) -> int:
-    """The pid of the run's web process (``python -m rtctl.web.endpoint``, a child of ``rtctl run``)."""
-    for task in os.listdir(f"/proc/{run.process.pid}/task"):
-        with open(f"/proc/{run.process.pid}/task/{task}/children") as children:
-            for pid in children.read().split():
-                with open(f"/proc/{pid}/cmdline", "rb") as cmdline:
-                    if b"rtctl.web.endpoint" in cmdline.read():
-                        return int(pid)
-    raise AssertionError("no web process among the run's children")
+    """The pid of the run's web process (``python -m rtctl.web.endpoint``, a child of its housekeeping process)."""
+    pid = child_pid(housekeeping_pid(run.process.pid) or -1, "rtctl.web.endpoint")
+    assert pid is not None, "no web process under the run's housekeeping process"
+    return pid
 
 
 def test_a_dead_feed_never_looks_live(session):

@@ -28,6 +28,7 @@ from rtctl.scan.lifecycle import State
 from rtctl.web.dashboard import WebDashboard
 from rtctl.web.sessions import SESSION_BURST, SESSION_RATE
 from tests.hmi.harness import PROFILE, ProportionalProgram, Run, wait_for
+from tests.processes import child_pid, housekeeping_pid
 
 
 @pytest.fixture(scope="module")
@@ -384,7 +385,8 @@ def test_after_the_end_the_final_state_and_history_are_served_read_only(profile)
 
 
 def test_a_killed_runtime_is_said_as_gone_not_shown_as_live(tmp_path):
-    """The runtime SIGKILLed: its web process tells every page the runtime is gone, and still serves the rest."""
+    """The runtime SIGKILLed: the housekeeping process ends the web process's feed with why, and the web
+    process tells every page the runtime is gone, and still serves the rest."""
     from tests.web.browser import DashboardRun, wait_until_served
 
     run = DashboardRun(tmp_path, extra=("--web-linger", "20"))
@@ -393,14 +395,12 @@ def test_a_killed_runtime_is_said_as_gone_not_shown_as_live(tmp_path):
         http = httpx.Client(base_url=run.url, timeout=10)
         wait_for(lambda: (http.get("/api/history").json()["status"] or {}).get("state") == "active", what="active")
         before = http.get("/api/history").json()
-        web = next(int(pid) for task in os.listdir(f"/proc/{run.process.pid}/task")
-                   for pid in open(f"/proc/{run.process.pid}/task/{task}/children").read().split()
-                   if b"rtctl.web.endpoint" in open(f"/proc/{pid}/cmdline", "rb").read())
+        web = child_pid(housekeeping_pid(run.process.pid), "rtctl.web.endpoint")
         os.kill(run.process.pid, signal.SIGKILL)
         run.process.wait(10)
         wait_for(lambda: http.get("/api/history").json()["ended"], what="the web process to see the end")
         after = http.get("/api/history").json()
-        assert after["gone"].startswith("the runtime ended without its final status")
+        assert after["gone"] == "runtime process ended without a stop (killed)"
         assert after["run"] == before["run"] and len(after["samples"]["t"]) >= len(before["samples"]["t"])
         http.close()
         os.kill(web, signal.SIGKILL)                    # the test need not wait out the linger
