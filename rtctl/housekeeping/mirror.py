@@ -27,7 +27,7 @@ from collections import deque
 from rtctl.image import ProcessImage
 from rtctl.scan.clock import MonotonicClock, SimulatedClock
 from rtctl.scan.control_block import ControlBlock
-from rtctl.scan.handoff import TAIL
+from rtctl.scan.handoff import TAIL, row_format
 from rtctl.scan.lifecycle import CycleStatus, Mailbox, ParameterChange, State
 from rtctl.scan.rings import FINAL_STATE, FINISHED, HEARTBEAT, READ, SharedRing
 from rtctl.scan.stats import ScanStats
@@ -162,8 +162,8 @@ class Mirror:
         self.cycle_status = self.cycle_io = self.overrun_slots = 0
         self.housekeepers: tuple = ()
         self.finished = False
-        self._unpack = struct.Struct(f"{width}d").iter_unpack
         n_in, n_out, n_trace = len(self.image.inputs), len(self.image.outputs), len(self.program.trace)
+        self._unpack = struct.Struct(row_format(n_in, n_out, n_trace, len(self.program.names))).iter_unpack
         self._cuts = (2, 2 + n_in, 2 + n_in + n_out, 2 + n_in + n_out + n_trace, 2 + n_in + 2 * n_out + n_trace)
         self._previous: tuple | None = None
         self._lost_seen = 0

@@ -14,7 +14,7 @@ shares the scan's interpreter lock; the scan process runs one Python thread.
   outputs, trace, the values written, cycle status, I/O status, skipped slots,
   wake-up latency, program time, the cumulative cycle and CPU time, the
   counters, the GC figures and the online parameters' values -- with one
-  ``struct.pack_into`` and advances the ring's counter; compares the request
+  ``struct.pack_into`` (:func:`row_format`) and advances the ring's counter; compares the request
   counter with the last one taken (a parameter group is decoded and posted into
   the executor's own Mailbox, its verdict written back one cycle later); and
   every ~100 ms of scan time looks at the housekeeping side's heartbeat;
@@ -64,6 +64,12 @@ def row_width(image, program, parameters: int) -> int:
     return 2 + len(image.inputs) + 2 * len(image.outputs) + len(program.trace) + len(TAIL) + parameters
 
 
+def row_format(inputs: int, outputs: int, trace: int, parameters: int) -> str:
+    """The row's ``struct`` format: the cycle and :data:`TAIL` as int64 (packing an int as a double costs
+    ~2x a double), t, the image, trace, written values and parameters as float64; 8 bytes a column."""
+    return f"=qd{inputs + 2 * outputs + trace}d{len(TAIL)}q{parameters}d"
+
+
 class Handoff:
     """The housekeeping process of a run, as an executor housekeeper (see the module docstring).
 
@@ -111,7 +117,8 @@ class Handoff:
         capacity = 1 << max(10, math.ceil(RING_SECONDS / executor.period_s - 1).bit_length())
         self.ring = SharedRing.create(width, capacity)
         self.control = ControlBlock.create(len(self._state_names))
-        self._pack = struct.Struct(f"{width}d").pack_into
+        self._pack = struct.Struct(row_format(len(image.inputs), len(image.outputs), len(program.trace),
+                                              len(self._names))).pack_into
         self._row_bytes = 8 * width
         # what on_cycle reads, one attribute each
         self._header, self._buffer, self._mask = self.ring.header, self.ring.buffer, self.ring.mask
