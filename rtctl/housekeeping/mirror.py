@@ -178,8 +178,8 @@ class Mirror:
 
     def pump(self) -> int:
         """Take the new rows, run the housekeepers on each, pass requests and verdicts; returns the rows taken."""
-        finished = self.ring.header[FINISHED]
         payload, rows = self.ring.take()
+        finished = self.ring.header[FINISHED]   # after the take: set before the last row is counted
         end = self.ring.header[READ]
         first = end - rows
         if self.ring.lost != self._lost_seen:

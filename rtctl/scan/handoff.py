@@ -259,10 +259,11 @@ class Handoff:
     def _finish(self, executor) -> None:
         self._request = None
         self._refresh_parameters(executor.program)
-        self.on_cycle(executor.cycle, executor.t, executor.image, executor.program)  # the safe outputs' row
         self.control.publish_final(executor.fault_reason or executor.stop_reason or "")
         self.ring.header[FINAL_STATE] = list(State).index(executor.state)
-        self.ring.header[FINISHED] = self.ring.header[WRITTEN]
+        # "finished" names the last row before it is counted: a reader that takes it knows it is the last
+        self.ring.header[FINISHED] = self.ring.header[WRITTEN] + 1
+        self.on_cycle(executor.cycle, executor.t, executor.image, executor.program)  # the safe outputs' row
         conn = self._child.conn
         try:
             if conn.poll(FINISH_WAIT_S + self.options.get("linger", 0.0)):

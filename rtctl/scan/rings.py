@@ -13,7 +13,8 @@ housekeeping process (:mod:`rtctl.housekeeping`) reads, inheriting the file's
 descriptor (``pass_fds``).  Nothing has a name, so nothing is left behind by a
 SIGKILL of either side.  Its header holds int64 words: rows written, rows read
 (the reader's, for the writer's lossless wait), the housekeeping side's
-heartbeat, and the finished flag with the final state code.
+heartbeat, "finished" (the count of rows once the final one is written, set
+just before it is counted) and the final state code.
 """
 
 from __future__ import annotations
