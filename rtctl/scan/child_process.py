@@ -19,7 +19,7 @@ import threading
 from multiprocessing.connection import Connection
 from typing import Any
 
-from rtctl.errors import TransportError
+from rtctl.errors import ConfigError, TransportError
 
 #: s a child may take from its start to its "ready" answer
 STARTUP_TIMEOUT = 30.0
@@ -37,12 +37,17 @@ class ChildProcess:
     send_timeout
         s a send may block before it fails (a child that stopped reading);
         None: no limit.
+    startup_timeout
+        s the child may take from its start to its "ready" answer (longer for
+        a child that starts children of its own).
     """
 
-    def __init__(self, module: str, what: str, send_timeout: float | None = None) -> None:
+    def __init__(self, module: str, what: str, send_timeout: float | None = None,
+                 startup_timeout: float = STARTUP_TIMEOUT) -> None:
         self.module = module
         self.what = what
         self.send_timeout = send_timeout
+        self.startup_timeout = startup_timeout
         self.process: subprocess.Popen | None = None
         self.conn: Connection | None = None
         #: one kill at a time: the run's stop and an operator's (or a test's) kill may come together
@@ -53,28 +58,34 @@ class ChildProcess:
         """True from :meth:`start` until :meth:`kill`."""
         return self.process is not None
 
-    def start(self, setup: Any, where: str) -> Any:
+    def start(self, setup: Any, where: str, pass_fds: tuple[int, ...] = ()) -> Any:
         """Start the child, send it ``setup``, wait for its ready answer; return the answer's payload.
 
-        A child that does not answer within STARTUP_TIMEOUT, exits, or answers
+        A child that does not answer within ``startup_timeout``, exits, or answers
         an error is killed, and the reason raised as a TransportError prefixed
-        by ``where``.
+        by ``where``; one that answers ``("failed", "config" | "transport",
+        text)`` (the housekeeping process, whose own start-up checks failed) is
+        killed and ``text`` raised as that ConfigError or TransportError.
+        ``pass_fds`` are more descriptors the child inherits (shared memory).
         """
         ours, theirs = socket.socketpair()
         if self.send_timeout is not None:
             ours.setsockopt(socket.SOL_SOCKET, socket.SO_SNDTIMEO, struct.pack("ll", int(self.send_timeout), 0))
         env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
         self.process = subprocess.Popen([sys.executable, "-m", self.module, str(theirs.fileno())],
-                                        pass_fds=(theirs.fileno(),), env=env, stdin=subprocess.DEVNULL)
+                                        pass_fds=(theirs.fileno(), *pass_fds), env=env, stdin=subprocess.DEVNULL)
         theirs.close()
         self.conn = Connection(ours.detach())
-        message = ("error", f"{self.what} did not start within {STARTUP_TIMEOUT:g} s")
+        message = ("error", f"{self.what} did not start within {self.startup_timeout:g} s")
         try:
             self.conn.send(setup)
-            if self.conn.poll(STARTUP_TIMEOUT):
+            if self.conn.poll(self.startup_timeout):
                 message = self.conn.recv()
         except (EOFError, OSError):
             message = ("error", f"{self.what} process exited at start-up")
+        if message[0] == "failed":
+            self.kill()
+            raise (ConfigError if message[1] == "config" else TransportError)(message[2])
         if message[0] != "ready":
             self.kill()
             raise TransportError(f"{where}: {message[1]}")
@@ -113,13 +124,14 @@ class ChildProcess:
 def child_setup(argv: list[str], niceness: int) -> tuple[Connection, Any] | None:
     """The child's side of :meth:`ChildProcess.start`: ``(connection, set-up message)``.
 
-    Lowers the child's CPU priority by ``niceness`` (so that on a busy host the
-    scheduler prefers the scan even when it is not SCHED_FIFO), opens the socket
-    whose descriptor is ``argv[1]`` and reads the set-up; None when the runtime
-    closed its end first.
+    Lowers the child's CPU priority to ``niceness`` (so that on a busy host the
+    scheduler prefers the scan even when it is not SCHED_FIFO; the same for an
+    endpoint started by the housekeeping process, itself niced, as by the
+    scan's), opens the socket whose descriptor is ``argv[1]`` and reads the
+    set-up; None when the runtime closed its end first.
     """
     try:
-        os.nice(niceness)
+        os.nice(max(0, niceness - os.getpriority(os.PRIO_PROCESS, 0)))
     except OSError:
         pass
     conn = Connection(int(argv[1]))
