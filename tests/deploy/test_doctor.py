@@ -307,10 +307,16 @@ def test_verdict_overruns_and_watchdog():
     assert verdict(measured(1e-3, 15.0, cycles=0)).status == "fail"
 
 
+class ExactWallClock(SimulatedClock):
+    """A wall clock as the executor sees it (its statistics are kept) that wakes exactly at each release."""
+
+    simulated = False
+
+
 def test_latency_test_runs_the_executor_on_an_injected_clock():
-    result = measure_latency(1e-3, 0.25, realtime=None, clock=SimulatedClock())
+    result = measure_latency(1e-3, 0.25, realtime=None, clock=ExactWallClock())
     assert result.cycles == 250
-    assert result.latency["max"] == 0.0  # the simulated clock wakes exactly at each release
+    assert result.latency["max"] == 0.0  # the clock wakes exactly at each release
     assert (result.overruns_host, result.overruns_runtime, result.fault) == (0, 0, None)
     assert verdict(result).grade == "fine"
 
