@@ -144,36 +144,23 @@ class CTUD(_Counter):
         if r or ld:
             return self._reset_or_load(cu, cd, r)
         if cu:
-            if self._cu:                          # CU held: only CD can count
-                if not cd:
-                    if self._cd:
-                        self._cd = False
-                    return self._qu
-                if self._cd:
-                    return self._qu
-                self._cd = True                   # CD rising alone: count down
+            if not self._cu:                      # CU rising
+                self._cu = True
+                if cd:
+                    if not self._cd:              # CD rose too: no count
+                        self._cd = True
+                        return self._qu
+                elif self._cd:
+                    self._cd = False
                 cv = self.cv
-                if cv > self.cv_min:
-                    self.cv = cv = cv - 1
+                if cv < self.cv_max:
+                    self.cv = cv = cv + 1
                     self._qu = qu = cv >= self.preset_value
                     return qu
                 return self._qu
-            self._cu = True                       # CU rising
-            if cd:
-                if not self._cd:                  # CD rose too: no count
-                    self._cd = True
-                    return self._qu
-            elif self._cd:
-                self._cd = False
-            cv = self.cv
-            if cv < self.cv_max:
-                self.cv = cv = cv + 1
-                self._qu = qu = cv >= self.preset_value
-                return qu
-            return self._qu
-        if self._cu:
+        elif self._cu:
             self._cu = False
-        if cd:
+        if cd:                                    # no CU edge: only CD can count
             if self._cd:
                 return self._qu
             self._cd = True                       # CD rising: count down
