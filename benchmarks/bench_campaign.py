@@ -47,6 +47,8 @@ import sys
 import tempfile
 import time
 
+from benchmarks.bench_startup import seconds_to_exit
+
 SPEC = """\
 name: bench
 profile: quanser-rip
@@ -88,16 +90,6 @@ def pool_run(spec: str, workers: int, rows_file: str) -> None:
         rows = pool.map(run_trial, trials)
     with open(rows_file, "wb") as handle:
         pickle.dump(rows, handle)
-
-
-def timed(argv: list[str], env: dict[str, str], cwd: str) -> float:
-    """Seconds from the start of ``argv`` to its exit (it must succeed)."""
-    start = time.perf_counter()
-    done = subprocess.run(argv, env=env, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    elapsed = time.perf_counter() - start
-    if done.returncode != 0:
-        raise SystemExit(f"bench_campaign: {' '.join(argv[1:4])}... failed: {done.stderr.strip().splitlines()[-1:]}")
-    return elapsed
 
 
 def read_rows(path: str) -> list[dict]:
@@ -261,7 +253,7 @@ def main() -> int:
                 order = names[r % len(names):] + names[:r % len(names)]      # rotate: load drift hits all alike
                 for name in order:
                     _, argv, env, path = table[name]
-                    walls[name].append(timed(argv(r), env, here))
+                    walls[name].append(seconds_to_exit(argv(r), here, env, "bench_campaign"))
                     rows = read_rows(path(r))
                     sims[name].append(sum(row["sim_s"] for row in rows))
                 reference = clean(read_rows(table["inline"][3](r)))

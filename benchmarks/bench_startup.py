@@ -50,12 +50,14 @@ def _cli(args: list[str], preload: str = "") -> list[str]:
     return [sys.executable, "-c", code]
 
 
-def _seconds(argv: list[str], cwd: Path, env: dict[str, str]) -> float:
+def seconds_to_exit(argv: list[str], cwd: Path | str, env: dict[str, str],
+                    who: str = "bench_startup") -> float:
+    """Seconds from the start of ``argv`` to its exit; a failed command ends the benchmark ``who`` with its last line."""
     start = time.perf_counter()
     done = subprocess.run(argv, cwd=cwd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     elapsed = time.perf_counter() - start
     if done.returncode != 0:
-        raise SystemExit(f"bench_startup: {' '.join(argv[:3])}... failed: {done.stderr.strip().splitlines()[-1:]}")
+        raise SystemExit(f"{who}: {' '.join(argv[:4])}... failed: {done.stderr.strip().splitlines()[-1:]}")
     return elapsed
 
 
@@ -83,13 +85,13 @@ def measure(rounds: int, baseline_tree: Path | None) -> dict[str, dict[str, floa
         variants["baseline-tree"] = lambda args: (_cli(args), baseline_tree, tree_env)
     samples: dict[str, dict[str, list[float]]] = {name: {} for name in (*COMMANDS, *FLOORS)}
     for argv, cwd, e in [v(a) for a in COMMANDS.values() for v in variants.values()]:
-        _seconds(argv, cwd, e)   # warm the file cache and the byte code once
+        seconds_to_exit(argv, cwd, e)   # warm the file cache and the byte code once
     for _ in range(rounds):
         for label, code in FLOORS.items():
-            samples[label].setdefault("lean", []).append(_seconds([sys.executable, "-c", code], here, env))
+            samples[label].setdefault("lean", []).append(seconds_to_exit([sys.executable, "-c", code], here, env))
         for label, args in COMMANDS.items():
             for variant, build in variants.items():
-                samples[label].setdefault(variant, []).append(_seconds(*build(args)))
+                samples[label].setdefault(variant, []).append(seconds_to_exit(*build(args)))
     shutil.rmtree(cache, ignore_errors=True)
     return {label: {variant: statistics.median(values) for variant, values in by_variant.items()}
             for label, by_variant in samples.items()}
