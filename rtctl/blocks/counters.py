@@ -29,7 +29,7 @@ INT_MIN, INT_MAX = -32768, 32767
 
 
 class _Counter(Block):
-    """What the counters share: PV, CV, the count inputs' memories.
+    """What the counters share: PV and CV.
 
     Parameters
     ----------
@@ -41,7 +41,7 @@ class _Counter(Block):
         Used in messages.
     """
 
-    __slots__ = ("name", "preset_value", "cv", "cv_min", "cv_max", "ranges", "retained_ranges", "_cu", "_cd")
+    __slots__ = ("name", "preset_value", "cv", "cv_min", "cv_max", "ranges", "retained_ranges")
 
     def __init__(self, preset_value: int, *, cv_min: int = INT_MIN, cv_max: int = INT_MAX, name: str = "") -> None:
         self.name = name or type(self).__name__
@@ -54,8 +54,6 @@ class _Counter(Block):
         self.retained_ranges = {"cv": span}
         self.preset_value = int(span.check(self.name, "preset_value", preset_value))
         self.cv = 0
-        self._cu = False
-        self._cd = False
 
     def _apply(self, name: str, value: float) -> None:
         self.preset_value = int(value)
@@ -73,11 +71,12 @@ class _Counter(Block):
 class CTU(_Counter):
     """Up counter: ``q = ctu.update(cu, r)``; parameters as :class:`_Counter`."""
 
-    __slots__ = ("q",)
+    __slots__ = ("q", "_cu")
 
     def __init__(self, preset_value: int, **kwargs) -> None:
         super().__init__(preset_value, **kwargs)
         self.q = self.preset_value <= 0
+        self._cu = False  # CU's edge memory
 
     def update(self, cu: bool, r: bool = False) -> bool:
         """One scan with count input CU and reset R; returns Q (CV >= PV)."""
@@ -101,11 +100,12 @@ class CTU(_Counter):
 class CTD(_Counter):
     """Down counter: ``q = ctd.update(cd, ld)``; parameters as :class:`_Counter`."""
 
-    __slots__ = ("q",)
+    __slots__ = ("q", "_cd")
 
     def __init__(self, preset_value: int, **kwargs) -> None:
         super().__init__(preset_value, **kwargs)
         self.q = True
+        self._cd = False  # CD's edge memory
 
     def update(self, cd: bool, ld: bool = False) -> bool:
         """One scan with count input CD and load LD; returns Q (CV <= 0)."""
@@ -129,65 +129,62 @@ class CTD(_Counter):
 class CTUD(_Counter):
     """Up-down counter: ``qu = ctud.update(cu, cd, r, ld)``; parameters as :class:`_Counter`."""
 
-    __slots__ = ("_qu",)
+    __slots__ = ("_edges",)
 
     def __init__(self, preset_value: int, **kwargs) -> None:
         super().__init__(preset_value, **kwargs)
-        self._qu = self.cv >= self.preset_value
+        #: both count inputs' edge memories in one int: CU's last state 2, CD's 1
+        self._edges = 0
 
     def update(self, cu: bool, cd: bool, r: bool = False, ld: bool = False) -> bool:
         """One scan with inputs CU, CD, R, LD; returns QU (CV >= PV); QD (CV <= 0) is :attr:`qd`.
 
-        Written as nested branches on CU then on the memories, so that a scan reads and writes each
-        memory at most once (the worst case, an edge every scan, is the one a benchmark times).
+        The edge memories are one int, read and written once a scan, and each branch below is one
+        (last, present) pair of it, so the worst case (an edge every scan, the one a benchmark times) makes
+        one memory read, one memory write and at most three accesses to CV and its limit.
         """
         if r or ld:
-            return self._reset_or_load(cu, cd, r)
+            # R (CV := 0) or else LD (CV := PV); the count inputs' edges are taken, not counted
+            self._edges = (2 if cu else 0) + (1 if cd else 0)
+            self.cv = cv = 0 if r else self.preset_value
+            return cv >= self.preset_value
+        edges = self._edges
         if cu:
-            if not self._cu:                      # CU rising
-                self._cu = True
-                if cd:
-                    if not self._cd:              # CD rose too: no count
-                        self._cd = True
-                        return self._qu
-                elif self._cd:
-                    self._cd = False
+            if cd:
+                self._edges = 3
+                if edges == 1:                    # only CU rose: count up
+                    cv = self.cv
+                    if cv < self.cv_max:
+                        self.cv = cv = cv + 1
+                    return cv >= self.preset_value
+                if edges == 2:                    # only CD rose: count down
+                    cv = self.cv
+                    if cv > self.cv_min:
+                        self.cv = cv = cv - 1
+                    return cv >= self.preset_value
+                return self.cv >= self.preset_value  # both rose (no count), or neither
+            self._edges = 2
+            if edges < 2:                         # CU rose: count up
                 cv = self.cv
                 if cv < self.cv_max:
                     self.cv = cv = cv + 1
-                    self._qu = qu = cv >= self.preset_value
-                    return qu
-                return self._qu
-        elif self._cu:
-            self._cu = False
-        if cd:                                    # no CU edge: only CD can count
-            if self._cd:
-                return self._qu
-            self._cd = True                       # CD rising: count down
-            cv = self.cv
-            if cv > self.cv_min:
-                self.cv = cv = cv - 1
-                self._qu = qu = cv >= self.preset_value
-                return qu
-            return self._qu
-        if self._cd:
-            self._cd = False
-        return self._qu
-
-    def _reset_or_load(self, cu: bool, cd: bool, r: bool) -> bool:
-        """R (CV := 0) or else LD (CV := PV); the count inputs' edges are taken, not counted."""
-        self._cu, self._cd = cu, cd
-        self.cv = 0 if r else self.preset_value
-        self._qu = qu = self.cv >= self.preset_value
-        return qu
-
-    def _outputs(self) -> None:
-        self._qu = self.cv >= self.preset_value
+                return cv >= self.preset_value
+            return self.cv >= self.preset_value
+        if cd:
+            self._edges = 1
+            if not edges & 1:                     # CD rose: count down
+                cv = self.cv
+                if cv > self.cv_min:
+                    self.cv = cv = cv - 1
+                return cv >= self.preset_value
+            return self.cv >= self.preset_value
+        self._edges = 0
+        return self.cv >= self.preset_value
 
     @property
     def qu(self) -> bool:
         """QU: CV >= PV."""
-        return self._qu
+        return self.cv >= self.preset_value
 
     @property
     def qd(self) -> bool:
