@@ -53,8 +53,11 @@ class FirstOrderLag(Block):
     def update(self, x: float, dt: float) -> float:
         """One scan of ``dt`` s (the scan's interval); returns the filtered value."""
         tau = self.time_constant
-        y = x if tau == 0.0 else self.y + (x - self.y) * dt / (tau + dt)
-        self.y = y
+        if tau == 0.0:
+            self.y = x
+            return x
+        y = self.y
+        self.y = y = y + (x - y) * dt / (tau + dt)
         return y
 
 

@@ -413,54 +413,41 @@ class Pid190(Block):
         if not on:
             self.active = False
             return self.mv
+        full = self._full
         if pv < 0.0:
             pv = 0.0
-        elif pv > self._full:
-            pv = self._full
+        elif pv > full:
+            pv = full
         if not self.active:
             self.active = True
             self._start(pv)
-            return self.mv
-        self._acc += dt
-        self._since += dt
-        tau = self._tau
-        if tau <= dt:
-            self._acc = 0.0
-        elif self._acc >= tau * (1.0 - 1e-9):
-            self._acc -= tau
-            if self._acc < 0.0:
+            h = 0.0
+        else:
+            since = self._since + dt
+            tau = self._tau
+            if tau <= dt:
                 self._acc = 0.0
-        else:
-            return self.mv
-        h = self._since
-        self._since = 0.0
-        self.sampling_error = h > 2.0 * tau
-        if self._pending:
-            self._load_running(self.words, self._const_change)
-            self._pending = False
-        self._compute(pv, h)
-        return self.mv
-
-    def _start(self, pv: float) -> None:
-        self._load_all(self.words)
-        self._acc = 0.0
-        self._since = 0.0
-        self._pv_rate.reset()
-        self._pv_rate.update(pv, 0.0)  # the first sample: no rate yet
-        self._sv_filter.reset(self._sv)
-        self.sampling_error = False
-        if self.bumpless:
-            error = self._sign * (self._sv - pv)
-            self._integral = (self.mv - self._mv0) / self._kp - error
-        else:
-            self._integral = 0.0
-        self._compute(pv, 0.0)
-
-    def _compute(self, pv: float, h: float) -> None:
+            else:
+                acc = self._acc + dt
+                if acc < tau * (1.0 - 1e-9):
+                    self._acc, self._since = acc, since
+                    return self.mv
+                acc -= tau
+                self._acc = 0.0 if acc < 0.0 else acc
+            h = since
+            self._since = 0.0
+            self.sampling_error = h > 2.0 * tau
+            if self._pending:
+                self._load_running(self.words, self._const_change)
+                self._pending = False
+        # one execution, h s after the previous one (0 at the OFF->ON edge)
         sv = self._sv
         if self._integral_on:
-            lag = self._sv_filter.update(sv, h) if h > 0.0 else self._sv_filter.y
-            target = self._weight * sv + (1.0 - self._weight) * lag
+            lag = self._sv_filter.y
+            if h > 0.0 and lag != sv:  # settled on SV, the lag stays there exactly: no update to run
+                lag = self._sv_filter.update(sv, h)
+            weight = self._weight
+            target = weight * sv + (1.0 - weight) * lag
             error = self._sign * (target - pv)
             step = error * h / self._ti if h > 0.0 else 0.0
         else:
@@ -483,9 +470,24 @@ class Pid190(Block):
             u = high
         elif u < low:
             u = low
-        self.mv = float(_floor(u + 0.5))
+        self.mv = mv = float(_floor(u + 0.5))
         self.executed = True
         self.executions += 1
+        return mv
+
+    def _start(self, pv: float) -> None:
+        self._load_all(self.words)
+        self._acc = 0.0
+        self._since = 0.0
+        self._pv_rate.reset()
+        self._pv_rate.update(pv, 0.0)  # the first sample: no rate yet
+        self._sv_filter.reset(self._sv)
+        self.sampling_error = False
+        if self.bumpless:
+            error = self._sign * (self._sv - pv)
+            self._integral = (self.mv - self._mv0) / self._kp - error
+        else:
+            self._integral = 0.0
 
     # -- inspection ----------------------------------------------------------------------
     @property

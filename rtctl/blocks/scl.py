@@ -31,6 +31,7 @@ from rtctl.errors import ConfigError
 #: rounding threshold: half a count, less a hair so that an exact .5 computed in
 #: binary floating point (2047.4999999999998) rounds up as the PLC's exact arithmetic does
 _HALF = 0.5 + 1e-9
+_floor = math.floor
 #: SCL(194)'s result range (unsigned BCD, four digits)
 BCD_RANGE = (0.0, 9999.0)
 
@@ -89,7 +90,7 @@ class LinearScale(Block):
         """Scale one value: linear map, then rounding, then clamping (also ``scale(source)``)."""
         y = self.result_a + (source - self.source_a) * self.slope
         if self.rounding:
-            y = float(math.floor(y + _HALF)) if y >= 0.0 else -float(math.floor(-y + _HALF))
+            y = float(_floor(y + _HALF)) if y >= 0.0 else -float(_floor(-y + _HALF))
         if y < self.low:
             return self.low
         if y > self.high:

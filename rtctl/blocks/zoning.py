@@ -26,17 +26,18 @@ PENDULUM = 0
 INVERTED = 1
 REGION_NAMES = ("pendulum", "inverted")
 
+_PI = math.pi
 _TWO_PI = 2.0 * math.pi
 
 
 def wrap_angle(theta: float) -> float:
     """``theta`` wrapped to (-π, π], rad."""
-    if -math.pi < theta <= math.pi:
+    if -_PI < theta <= _PI:
         return theta
-    theta = math.fmod(theta + math.pi, _TWO_PI)
+    theta = math.fmod(theta + _PI, _TWO_PI)
     if theta <= 0.0:
         theta += _TWO_PI
-    return theta - math.pi
+    return theta - _PI
 
 
 class Zoning(Block):
@@ -87,13 +88,14 @@ class Zoning(Block):
             self.region = INVERTED if band.q else PENDULUM
             return self.region
         region = INVERTED if band.update(magnitude) else PENDULUM
-        if region != self.region:
-            self.region = region
-            self.transitions += 1
-            if region == INVERTED:
-                self.entries += 1
-            self.last_transition = t
-        return self.region
+        if region == self.region:
+            return region
+        self.region = region
+        self.transitions += 1
+        if region == INVERTED:
+            self.entries += 1
+        self.last_transition = t
+        return region
 
 
 def region_summary(zoning: Zoning, region_time) -> dict[str, float]:

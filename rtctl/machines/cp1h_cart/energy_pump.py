@@ -46,6 +46,7 @@ from rtctl.blocks.limits import Limit
 from rtctl.blocks.zoning import wrap_angle
 
 _NON_NEGATIVE = Range(0.0)
+_cos = math.cos
 
 
 class EnergyPump(Block):
@@ -132,8 +133,8 @@ class EnergyPump(Block):
             raw = wrap_angle(theta - self._last) / h
         self._last = theta
         self.rate = rate = self.rate_lag.update(raw, h)
-        self.cosine = math.cos(theta)
-        self.energy = 0.5 * rate * rate + self.omega0_sq * (self.cosine - 1.0)
+        self.cosine = cosine = _cos(theta)
+        self.energy = 0.5 * rate * rate + self.omega0_sq * (cosine - 1.0)
         return rate
 
     def update(self, position: float, h: float) -> float:

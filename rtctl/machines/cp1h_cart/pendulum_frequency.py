@@ -41,6 +41,7 @@ from rtctl.blocks.zoning import wrap_angle
 from rtctl.errors import ConfigError
 
 _POSITIVE = Range(0.0, low_open=True)
+_sin, _cos = math.sin, math.cos
 
 
 class FrequencyRung(Block):
@@ -99,24 +100,32 @@ class FrequencyRung(Block):
             self._scans = 1
             self._angle, self._position = angle, position
             return self.omega0_sq
-        angle_rate = wrap_angle(angle - self._angle) / h
+        theta = self._angle
+        angle_rate = wrap_angle(angle - theta) / h
         position_rate = (position - self._position) / h
-        if scans >= 2:
-            span = 0.5 * (h + self._dt)
-            accel = (position_rate - self._position_rate) / span
-            theta = self._angle
-            phi = math.sin(theta) - math.cos(theta) * accel / self.gravity
-            y = (angle_rate - self._angle_rate) / span
-            lags = self.lags
-            phi = lags[1].update(lags[0].update(phi, h), h)
-            y = lags[3].update(lags[2].update(y, h), h)
-            rls = self.rls
-            estimate = rls.update(phi, y)
-            self.trusted = trusted = (rls.excitation >= self.excitation
-                                      and self.low * self.nominal <= estimate <= self.high * self.nominal)
-            self.omega0_sq = estimate if trusted else self.nominal
-        else:
+        self._angle = angle
+        self._position = position
+        if scans < 2:
             self._scans = 2
-        self._angle, self._position = angle, position
-        self._angle_rate, self._position_rate, self._dt = angle_rate, position_rate, h
-        return self.omega0_sq
+            self._angle_rate, self._position_rate, self._dt = angle_rate, position_rate, h
+            return self.omega0_sq
+        span = 0.5 * (h + self._dt)
+        accel = (position_rate - self._position_rate) / span
+        phi = _sin(theta) - _cos(theta) * accel / self.gravity
+        y = (angle_rate - self._angle_rate) / span
+        self._angle_rate = angle_rate
+        self._position_rate = position_rate
+        self._dt = h
+        first_phi, second_phi, first_y, second_y = self.lags
+        phi = second_phi.update(first_phi.update(phi, h), h)
+        y = second_y.update(first_y.update(y, h), h)
+        rls = self.rls
+        estimate = rls.update(phi, y)
+        nominal = self.nominal
+        if rls.excitation >= self.excitation and self.low * nominal <= estimate <= self.high * nominal:
+            self.trusted = True
+            self.omega0_sq = estimate
+            return estimate
+        self.trusted = False
+        self.omega0_sq = nominal
+        return nominal

@@ -69,6 +69,8 @@ from rtctl.blocks.scl import LinearScale
 from rtctl.blocks.travel_guard import TRAVEL_GUARD, TravelGuard
 from rtctl.machines.cp1h_cart.travel_rung import travel_guard
 
+_floor, _sqrt = math.floor, math.sqrt
+
 #: the two PID(190) blocks of the inverted region, as named in parameters and the HMI
 LOOPS = ("angle", "cart")
 
@@ -251,63 +253,61 @@ class PlcSwingBalance(BlockSet, Program):
             return self._stop(image, fault)
         position = image.inputs[self.position_index]
         guard = self.guard
+        trace = self.trace
         if guard is not None and guard.update(position, dt):
             # rung 1b: the stopping point reached the travel limit: brake at the guard's deceleration, then stop
             if guard.stopped:
                 return self._stop(image, TRAVEL_GUARD)
-            self._pulse_output(image, guard.command)
-            return None
-        angle = self.angle_scale.update(rung.word)
-        # rung 2: ω0² identified, angle rate and energy, zoning
-        pump = self.pump
-        identify = self.frequency_rung
-        pump.omega0_sq = identify.update(angle, position, dt)
-        pump.observe(angle, dt)
-        region = self.zoning.update(angle, t)
-        self.region_time[region] += dt
-        angle_pid, cart_pid = self.pids
-        if region == PENDULUM:
-            # rung 3a: swing-up
-            if self.region == INVERTED:
-                pump.speed = self.speed  # hand the last speed back (bumpless)
-            angle_pid.execute(False, 0.0, dt)
-            cart_pid.execute(False, 0.0, dt)
-            speed = pump.update(position, dt)
-            mv = self.centre + speed / self.speed_per_count
+            speed = guard.command
         else:
-            # rung 3b: cart PID(190), angle PID(190) (bumpless edge), sum rung
-            if self.region == PENDULUM:
-                pump.update(position, dt)  # the speed the swing-up would command now
-            cart_mv = cart_pid.execute(True, self.cart_pv.update(position), dt)
-            if not angle_pid.active:
-                angle_pid.track(self.centre + pump.speed / self.speed_per_count - (cart_mv - self.centre))
-            angle_mv = angle_pid.execute(True, self.angle_pv.update(angle), dt)
-            mv = self.mv_range.update(angle_mv + cart_mv - self.centre)
-            speed = (mv - self.centre) * self.speed_per_count
-        self.region = region
-        self.angle = angle
-        self.position = position
-        self.mv = mv
-        self._pulse_output(image, speed)
-        trace = self.trace
-        trace[0] = region
-        trace[4] = pump.energy
-        trace[5] = angle_pid.mv
-        trace[6] = cart_pid.mv
-        trace[7] = self.zoning.transitions
-        trace[8] = math.sqrt(identify.omega0_sq)
-        trace[9] = 1.0 if identify.trusted else 0.0
-        return None
-
-    def _pulse_output(self, image: ProcessImage, speed: float) -> None:
-        """Rung 4: the speed command (m/s, + toward +x) as pulse frequency and direction, limited to frequency_max."""
+            angle = self.angle_scale.update(rung.word)
+            # rung 2: ω0² identified, angle rate and energy, zoning
+            pump = self.pump
+            identify = self.frequency_rung
+            pump.omega0_sq = omega0_sq = identify.update(angle, position, dt)
+            pump.observe(angle, dt)
+            zoning = self.zoning
+            region = zoning.update(angle, t)
+            self.region_time[region] += dt
+            angle_pid, cart_pid = self.pids
+            centre = self.centre
+            if region == PENDULUM:
+                # rung 3a: swing-up
+                if self.region == INVERTED:
+                    pump.speed = self.speed  # hand the last speed back (bumpless)
+                angle_pid.execute(False, 0.0, dt)
+                cart_pid.execute(False, 0.0, dt)
+                speed = pump.update(position, dt)
+                mv = centre + speed / self.speed_per_count
+            else:
+                # rung 3b: cart PID(190), angle PID(190) (bumpless edge), sum rung
+                if self.region == PENDULUM:
+                    pump.update(position, dt)  # the speed the swing-up would command now
+                cart_mv = cart_pid.execute(True, self.cart_pv.update(position), dt)
+                if not angle_pid.active:
+                    angle_pid.track(centre + pump.speed / self.speed_per_count - (cart_mv - centre))
+                angle_mv = angle_pid.execute(True, self.angle_pv.update(angle), dt)
+                mv = self.mv_range.update(angle_mv + cart_mv - centre)
+                speed = (mv - centre) * self.speed_per_count
+            self.region = region
+            self.angle = angle
+            self.position = position
+            self.mv = mv
+            trace[0] = region
+            trace[4] = pump.energy
+            trace[5] = angle_pid.mv
+            trace[6] = cart_pid.mv
+            trace[7] = zoning.transitions
+            trace[8] = _sqrt(omega0_sq)
+            trace[9] = 1.0 if identify.trusted else 0.0
+        # rung 4: the speed command (m/s, + toward +x) as pulse frequency and direction, limited to frequency_max
         if speed >= 0.0:
             frequency = speed / self.per_pulse
             direction = self.forward_bit
         else:
             frequency = -speed / self.per_pulse
             direction = self.reverse_bit
-        frequency = math.floor(frequency + 0.5)
+        frequency = _floor(frequency + 0.5)
         if frequency > self.frequency_max:
             frequency = self.frequency_max
         self.speed = speed
@@ -316,10 +316,10 @@ class PlcSwingBalance(BlockSet, Program):
         outputs = image.outputs
         outputs[self.frequency_index] = frequency
         outputs[self.direction_index] = direction
-        trace = self.trace
         trace[1] = frequency
         trace[2] = direction
         trace[3] = speed
+        return None
 
     def _stop(self, image: ProcessImage, reason: str) -> str:
         self.fault = reason

@@ -27,7 +27,7 @@ ANGLE_FROZEN = "angle sensor frozen while pulses are being sent"
 
 
 class InputRung:
-    """The checks of rung 1, with the frozen-word counter they need.
+    """The checks of rung 1, with the frozen-word counter they need (slots: read on every scan).
 
     Parameters
     ----------
@@ -44,6 +44,10 @@ class InputRung:
         Scans without a word change, and the change of the signed pulse
         frequency (Hz) over them, that mean a frozen sensor.
     """
+
+    __slots__ = ("word_bits", "valid_low", "valid_high", "travel_limit", "frozen_scans", "frozen_frequency",
+                 "angle_index", "position_index", "end_stop_index", "word", "last_word", "unchanged",
+                 "frequency_at_change")
 
     def __init__(self, word_bits: int, valid: tuple[float, float], travel_limit: float,
                  frozen_scans: int, frozen_frequency: float) -> None:
@@ -73,17 +77,21 @@ class InputRung:
         if not self.valid_low <= word <= self.valid_high:
             return ANGLE_OUT_OF_RANGE
         if word == self.last_word:
-            self.unchanged += 1
-            change = signed_frequency - self.frequency_at_change
-            if self.unchanged >= self.frozen_scans and not -self.frozen_frequency < change < self.frozen_frequency:
-                return ANGLE_FROZEN
+            self.unchanged = unchanged = self.unchanged + 1
+            if unchanged >= self.frozen_scans:
+                change = signed_frequency - self.frequency_at_change
+                if not -self.frozen_frequency < change < self.frozen_frequency:
+                    return ANGLE_FROZEN
         else:
             self.unchanged = 0
             self.frequency_at_change = signed_frequency
         self.last_word = word
         inputs = image.inputs
         position = inputs[self.position_index]
-        if not -self.travel_limit < position < self.travel_limit or (
-                self.end_stop_index >= 0 and not inputs[self.end_stop_index] < 0.5):
+        limit = self.travel_limit
+        if not -limit < position < limit:
+            return TRAVEL_LIMIT
+        end_stop = self.end_stop_index
+        if end_stop >= 0 and not inputs[end_stop] < 0.5:
             return TRAVEL_LIMIT
         return None
