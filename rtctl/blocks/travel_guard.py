@@ -113,7 +113,11 @@ class TravelGuard(Block):
         if last == last and dt > 0.0:
             raw = (position - last) / dt
             lag = self.speed_filter
-            v = raw if lag == 0.0 else self.speed + (raw - self.speed) * dt / (lag + dt)
+            if lag == 0.0:
+                v = raw
+            else:
+                v = self.speed
+                v = v + (raw - v) * dt / (lag + dt)
             self.speed = v
         else:
             v = self.speed
