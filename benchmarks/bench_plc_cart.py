@@ -52,7 +52,7 @@ def prepared(profile, controller: str):
     program = build_program(profile, controller)
     image = new_image(profile)
     program.bind(image)
-    program.travel_limit = math.inf
+    program.input_rung.travel_limit = math.inf  # the recorded positions move no cart
     return program, image
 
 
