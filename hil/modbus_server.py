@@ -1,4 +1,4 @@
-"""The emulated drive as a Modbus slave: TCP (pymodbus server) or RTU (:mod:`rtctl_hil.rtu_slave`, a pty).
+"""The emulated drive as a Modbus slave: TCP (:mod:`rtctl_hil.modbus_tcp`) or RTU (:mod:`rtctl_hil.rtu_slave`, a pty).
 
 The register image follows the profile's ``io.links.modbus-tcp`` /
 ``io.links.modbus-rtu`` map, the one the controller's transport uses: input
@@ -11,13 +11,13 @@ communication-timeout register (``comm_timeout``) arms it with that time; a
 control word with the ``reset`` bit clears a watchdog fault, and only then
 does the enable value enable the drive again.
 
-The datastore is pymodbus 3.16's ``SimDevice``/``SimData`` (the API that
-replaces the deprecated ``ModbusDeviceContext`` / ``ModbusSequentialDataBlock``
-in 4.0, and takes register address 0); its ``action`` hook is where the
-registers meet the plant (TCP).  Fault injection: latency in the action (the
-reply waits), dropped / corrupted / suppressed replies in ``trace_packet``
-(the bytes on the wire), a disconnect by shutting the server down and
-starting it again; the RTU slave applies the same reply faults to its frames.
+Both slaves answer requests with :class:`rtctl_hil.pdu_server.PduServer`
+(FC 3, 6, 16, 23 and their exceptions) on this register image: a request
+is checked against :meth:`ModbusDrive.holds` before :meth:`ModbusDrive.read`
+/ :meth:`ModbusDrive.write` apply it.  Fault injection is the slaves' own:
+the TCP slave delays a request before it acts, suppresses or damages its
+replies and closes its sockets for a planned disconnect; the RTU slave
+applies the same reply faults to its frames.
 
 RTU is :mod:`rtctl_hil.rtu_slave` (framing, addressing and broadcast as an
 RTU device does them) on a pty: the controller opens the path the URL names.
@@ -29,19 +29,16 @@ parity bits, so the emulated line is 8N1 (the URL it reports says
 
 from __future__ import annotations
 
-import asyncio
-import logging
+import signal
 import socket
 import threading
 from collections.abc import Callable, Sequence
-
-from pymodbus.server import ModbusTcpServer
-from pymodbus.simulator import DataType, SimData, SimDevice
 
 from rtctl.transports import codecs
 from rtctl.transports.modbus import Params, Register
 
 from rtctl_hil.emulator import PlantEmulator
+from rtctl_hil.modbus_tcp import TcpSlave
 from rtctl_hil.rtu_slave import RtuSlave
 
 #: CiA 402-style status word values the emulated drive reports
@@ -78,46 +75,21 @@ class ModbusDrive:
             emulator.set_enabled(False)
         self.requests = 0
 
-    def device(self) -> SimDevice:
-        """The register image as unit ``device_id``, for the pymodbus TCP server."""
-        data = SimData(address=self.start, values=[0] * self.count, datatype=DataType.REGISTERS)
-        return SimDevice(id=self.params.device_id, simdata=[data], action=self._action)
+    def holds(self, address: int, count: int) -> bool:
+        """Whether the registers ``address`` .. ``address + count - 1`` are all in the image."""
+        return self.start <= address and address + count <= self.start + self.count
 
-    async def _action(self, function_code: int, start_address: int, address: int, count: int,
-                      registers: list[int], set_values: list[int] | list[bool] | None) -> None:
-        offset = start_address - self.start
-        self._request_seen()
-        if set_values:
-            if function_code != 23:   # a slow drive takes its time before it acts (FC23: in its read part)
-                delay = self.emulator.faults.delay()
-                if delay > 0.0:
-                    await asyncio.sleep(delay)
-            self._written(address, list(set_values))
-            return None
-        self.requests += 1
-        delay = self.emulator.faults.delay()
-        if delay > 0.0:
-            await asyncio.sleep(delay)
-        self._refresh()
-        registers[offset:offset + self.count] = self._image
-        return None
-
-    def read(self, address: int, count: int) -> list[int] | None:
-        """A valid read request: the registers ``address`` .. ``address + count - 1``, None outside the image."""
-        if address < self.start or address + count > self.start + self.count:
-            return None
+    def read(self, address: int, count: int) -> list[int]:
+        """A valid read request (inside the image: :meth:`holds`): the registers ``address`` .. ``address + count - 1``."""
         self._request_seen()
         self.requests += 1
         self._refresh()
         return self._image[address - self.start:address - self.start + count]
 
-    def write(self, address: int, values: list[int]) -> bool:
-        """A valid write request; False (nothing written) outside the image."""
-        if address < self.start or address + len(values) > self.start + self.count:
-            return False
+    def write(self, address: int, values: list[int]) -> None:
+        """A valid write request (inside the image: :meth:`holds`)."""
         self._request_seen()
         self._written(address, values)
-        return True
 
     def _request_seen(self) -> None:
         """Any valid request feeds the communication timeout, unless the drive supervises a life word."""
@@ -163,61 +135,6 @@ class ModbusDrive:
             image[self.params.counter - start] = self.emulator.counter
 
 
-def _trace(emulator: PlantEmulator) -> Callable[[bool, bytes], bytes]:
-    faults = emulator.faults
-
-    def trace_packet(sending: bool, data: bytes) -> bytes:
-        if not sending:
-            return data
-        if faults.suppress_reply(emulator.now()):
-            return b""
-        # Modbus TCP has no CRC: damage the MBAP length so the frame cannot decode
-        return faults.damage(data, 4, 6)
-
-    return trace_packet
-
-
-async def serve_tcp(drive: ModbusDrive, host: str, port: int, stop: asyncio.Event,
-                    ready: Callable[[str], None]) -> None:
-    """Serve until ``stop`` is set; a planned disconnect shuts the server down and restarts it."""
-    logging.getLogger("pymodbus.logging").setLevel(logging.CRITICAL)
-    emulator = drive.emulator
-
-    async def start() -> ModbusTcpServer:
-        server = ModbusTcpServer(drive.device(), address=(host, port), trace_packet=_trace(emulator))
-        await server.serve_forever(background=True)
-        return server
-
-    server: ModbusTcpServer | None = await start()
-    ready(f"modbus-tcp://{host}:{port}")
-    while not stop.is_set():
-        try:
-            await asyncio.wait_for(stop.wait(), timeout=0.01)
-        except asyncio.TimeoutError:
-            pass
-        down = emulator.faults.link_down(emulator.now())
-        if down and server is not None:
-            await server.shutdown()
-            server = None
-            emulator.faults.report_link(True)
-        elif not down and server is None:
-            server = await start()
-            emulator.faults.report_link(False)
-    if server is not None:
-        await server.shutdown()
-
-
-async def serve_rtu(drive: ModbusDrive, stop: asyncio.Event, ready: Callable[[str], None],
-                    baud: int = 115200) -> None:
-    """Serve as an RTU slave (:class:`rtctl_hil.rtu_slave.RtuSlave`) on a pty; the controller opens its path."""
-    slave = RtuSlave(drive, baud)
-    try:
-        ready(f"modbus-rtu://{slave.path}?baud={baud}&parity=N")
-        await stop.wait()
-    finally:
-        slave.stop()
-
-
 def free_port(host: str) -> int:
     """A TCP port on ``host`` nothing listens on right now."""
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
@@ -226,57 +143,41 @@ def free_port(host: str) -> int:
 
 
 class SlaveThread:
-    """The Modbus slave on its own asyncio loop in a background thread.
+    """The Modbus slave (``kind`` ``"modbus-tcp"`` or ``"modbus-rtu"``) serving in a background thread.
 
-    For tests and benchmarks that keep the device in their own process;
-    ``url`` is what the controller's ``--io`` takes.
+    For tests and benchmarks that keep the device in their own process, and
+    for :func:`serve`; ``url`` is what the controller's ``--io`` takes.
     """
 
     def __init__(self, drive: ModbusDrive, kind: str, host: str = "127.0.0.1", port: int = 0) -> None:
         self.drive = drive
-        self.url = ""
-        self._ready = threading.Event()
-        self._loop: asyncio.AbstractEventLoop | None = None
-        self._stop: asyncio.Event | None = None
-        port = port or free_port(host)
-        self._thread = threading.Thread(target=asyncio.run, args=(self._main(kind, host, port),),
-                                        name="modbus-slave", daemon=True)
-        self._thread.start()
-        if not self._ready.wait(10.0):
-            raise RuntimeError("the Modbus slave did not start within 10 s")
-
-    def _announce(self, url: str) -> None:
-        self.url = url
-        self._ready.set()
-
-    async def _main(self, kind: str, host: str, port: int) -> None:
-        self._loop = asyncio.get_running_loop()
-        self._stop = asyncio.Event()
         if kind == "modbus-tcp":
-            await serve_tcp(self.drive, host, port, self._stop, self._announce)
-        else:
-            await serve_rtu(self.drive, self._stop, self._announce, self.drive.params.baud)
+            self._slave: TcpSlave | RtuSlave = TcpSlave(drive, host, port)
+            self.url = self._slave.url
+            self._thread: threading.Thread | None = threading.Thread(target=self._slave.serve, name="modbus-slave",
+                                                                     daemon=True)
+            self._thread.start()
+        else:   # the RTU slave reads its pty in a thread of its own
+            baud = drive.params.baud
+            self._slave = RtuSlave(drive, baud)
+            self.url = f"modbus-rtu://{self._slave.path}?baud={baud}&parity=N"
+            self._thread = None
 
     def stop(self) -> None:
-        if self._loop is not None and self._thread.is_alive():
-            self._loop.call_soon_threadsafe(self._stop.set)
-        self._thread.join(timeout=5.0)
+        self._slave.stop()
+        if self._thread is not None:
+            self._thread.join(timeout=5.0)
 
 
 def serve(emulator: PlantEmulator, params: Params, kind: str, host: str, port: int,
           ready: Callable[[str], None], stop_signals: Sequence[int] = ()) -> None:
     """Run the Modbus slave (``kind`` ``"modbus-tcp"`` or ``"modbus-rtu"``) until a stop signal."""
-    drive = ModbusDrive(emulator, params)
-    port = port or free_port(host)
-
-    async def main() -> None:
-        stop = asyncio.Event()
-        loop = asyncio.get_running_loop()
-        for signum in stop_signals:
-            loop.add_signal_handler(signum, stop.set)
-        if kind == "modbus-tcp":
-            await serve_tcp(drive, host, port, stop, ready)
-        else:
-            await serve_rtu(drive, stop, ready, params.baud)
-
-    asyncio.run(main())
+    stopped = threading.Event()
+    for signum in stop_signals:
+        signal.signal(signum, lambda *_: stopped.set())
+    slave = SlaveThread(ModbusDrive(emulator, params), kind, host, port)
+    try:
+        ready(slave.url)
+        stopped.wait()
+    finally:
+        slave.stop()

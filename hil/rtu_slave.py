@@ -13,9 +13,8 @@ The device model (what a real RTU slave on an RS-485 line does):
   request is answered at once;
 * a frame that fails its CRC is dropped without a reply (the master times
   out), as the serial line spec says;
-* served: FC 3 (read holding registers, 1..125), FC 6, FC 16 (1..123), FC 23
-  (read 1..125, write 1..121); quantities outside these are exception 3,
-  addresses outside the register image exception 2.
+* the requests are :class:`rtctl_hil.pdu_server.PduServer`'s (FC 3, 6, 16,
+  23 and their exceptions), the same as the TCP slave's.
 
 The register image and its meaning (control word, communication timeout,
 status word, sample counter) are :class:`rtctl_hil.modbus_server.ModbusDrive`'s.
@@ -32,10 +31,10 @@ import time
 
 from rtctl.transports.feasibility import modbus_rtu_silent_interval
 
+from rtctl_hil.pdu_server import PduServer
 from rtctl_hil.pty_pair import Pty
 
 BROADCAST = 0
-READ_LIMIT, WRITE_LIMIT, READ_WRITE_WRITE_LIMIT = 125, 123, 121
 
 
 def crc16(data: bytes) -> int:
@@ -78,6 +77,7 @@ class RtuSlave:
 
     def __init__(self, drive, baud: int = 115200) -> None:
         self.drive = drive
+        self.server = PduServer(drive)
         self.address = drive.params.device_id
         self.gap = modbus_rtu_silent_interval(baud, 10)
         self.pty = Pty()
@@ -111,18 +111,18 @@ class RtuSlave:
         if len(frame) < 4 or crc16(frame[:-2]) != struct.unpack("<H", frame[-2:])[0]:
             self.counts["dropped"] += 1
             return
-        address, function, body = frame[0], frame[1], frame[2:-2]
+        address, pdu = frame[0], frame[1:-2]
         if address not in (self.address, BROADCAST):
             self.counts["ignored"] += 1
             return
         emulator = self.drive.emulator
         if address == BROADCAST:
-            if function in (6, 16) and not self._request(function, body)[0] & 0x80:
+            if pdu[0] in (6, 16) and not self.server.answer(pdu)[0] & 0x80:
                 self.counts["broadcast"] += 1
             else:
                 self.counts["ignored"] += 1
             return
-        reply = self._request(function, body)
+        reply = self.server.answer(pdu)
         if emulator.faults.hold_reply(emulator.now()):
             return
         self.counts["answered"] += 1
@@ -131,47 +131,8 @@ class RtuSlave:
         except OSError:
             pass
 
-    def _request(self, function: int, body: bytes) -> bytes:
-        """The reply PDU for a request: function code + data, or ``function | 0x80`` + exception code."""
-        drive = self.drive
-        try:
-            if function == 3:
-                start, count = struct.unpack(">HH", body)
-                if not 1 <= count <= READ_LIMIT:
-                    return _exception(function, 3)
-                words = drive.read(start, count)
-                return _exception(function, 2) if words is None else _words(function, words)
-            if function == 6:
-                address, value = struct.unpack(">HH", body)
-                return bytes((6,)) + body if drive.write(address, [value]) else _exception(function, 2)
-            if function == 16:
-                address, count, size = struct.unpack(">HHB", body[:5])
-                if not 1 <= count <= WRITE_LIMIT or size != 2 * count or len(body) != 5 + size:
-                    return _exception(function, 3)
-                values = list(struct.unpack(f">{count}H", body[5:]))
-                return _exception(function, 2) if not drive.write(address, values) else bytes((16,)) + body[:4]
-            if function == 23:
-                start, count, address, write_count, size = struct.unpack(">HHHHB", body[:9])
-                if (not 1 <= count <= READ_LIMIT or not 1 <= write_count <= READ_WRITE_WRITE_LIMIT
-                        or size != 2 * write_count or len(body) != 9 + size):
-                    return _exception(function, 3)
-                if not drive.write(address, list(struct.unpack(f">{write_count}H", body[9:]))):
-                    return _exception(function, 2)
-                words = drive.read(start, count)
-                return _exception(function, 2) if words is None else _words(function, words)
-        except struct.error:
-            return _exception(function, 3)
-        return _exception(function, 1)
-
     def stop(self) -> None:
         self._running = False
         self._thread.join(timeout=1.0)
         self.pty.close()
 
-
-def _exception(function: int, code: int) -> bytes:
-    return bytes((function | 0x80, code))
-
-
-def _words(function: int, words: list[int]) -> bytes:
-    return struct.pack(f">BB{len(words)}H", function, 2 * len(words), *words)

@@ -72,3 +72,13 @@ def test_unknown_function_code_is_exception_1_and_the_next_request_is_answered(l
     port.write(with_crc(bytes.fromhex("01 03 0000 0002"))[:-1] + b"\x00")   # a bad CRC: dropped
     assert port.read(7) == b""
     assert len(instrument(port, 1).read_registers(0, 2)) == 2, "answered on the first try"
+
+
+def test_a_refused_fc23_writes_nothing(line):
+    emulator, port = line
+    instrument(port, 1).write_registers(10, [1000, 0, 1, 0x000F])
+    # read range outside the image (registers 200..205): exception 2, and its write part is not applied either
+    port.write(with_crc(bytes.fromhex("01 17 00c8 0006 000a 0004 08 0bb8 0000 0000 000f")))
+    assert port.read(5) == with_crc(bytes((1, 0x97, 0x02)))
+    assert emulator.commanded == (1000.0, 1.0)
+    assert instrument(port, 1).read_registers(10, 4) == [1000, 0, 1, 0x000F]
