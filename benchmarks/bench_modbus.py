@@ -12,8 +12,8 @@ cp1h-cart register map (read 6 registers, write 4):
     (``read`` + ``write`` of one scan, as ``rtctl run --io`` builds it);
 (c) pyModbusTCP's client against the raw server
     (``write_read_multiple_registers``);
-(d) rtctl's client against the emulator (``rtctl hil serve``, pymodbus's
-    server);
+(d) rtctl's client against the emulator (``rtctl hil serve``: its own
+    synchronous Modbus TCP slave, ``hil/modbus_tcp.py``, and the plant);
 (e) pyModbusTCP's client against the emulator.
 
 Ratios (of medians): (b)/(a) the client's cost over the floor, (d)/(e) rtctl

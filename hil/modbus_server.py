@@ -71,6 +71,9 @@ class ModbusDrive:
         self.start = min(a for a, _ in spans)
         self.count = max(a + w for a, w in spans) - self.start
         self._image = [0] * self.count
+        #: (offset in the image, register type, word order) of each input and output register
+        self._input_words = tuple((r.address - self.start, r.type, r.word_order) for r in self._inputs)
+        self._output_words = tuple((r.address - self.start, r.type, r.word_order) for r in self._outputs)
         if params.control_word is not None:
             emulator.set_enabled(False)
         self.requests = 0
@@ -97,35 +100,33 @@ class ModbusDrive:
             self.emulator.watchdog.feed()
 
     def _written(self, address: int, values: list[int]) -> None:
-        image = self._image
-        written = range(address - self.start, address - self.start + len(values))
+        """Apply uint16 ``values`` written from ``address`` on (inside the image)."""
+        image, start = self._image, self.start
+        first = address - start
+        end = first + len(values)
         beat = self.params.heartbeat
-        if beat is not None and beat - self.start in written:
-            before = image[beat - self.start]
-            if int(values[beat - address]) & 0xFFFF != before:
-                self.emulator.watchdog.feed()   # the master itself scanned: its life word changed
-        for i, value in enumerate(values):
-            index = address + i - self.start
-            if 0 <= index < self.count:
-                image[index] = int(value) & 0xFFFF
+        if beat is not None and first <= beat - start < end and values[beat - address] != image[beat - start]:
+            self.emulator.watchdog.feed()   # the master itself scanned: its life word changed
+        image[first:end] = values
         timeout = self.params.comm_timeout
-        if timeout is not None and timeout.address - self.start in written:
-            self.emulator.watchdog.arm(image[timeout.address - self.start] * timeout.resolution)
+        if timeout is not None and first <= timeout.address - start < end:
+            self.emulator.watchdog.arm(image[timeout.address - start] * timeout.resolution)
             if len(values) == 1:
                 return
-        raw = [float(codecs.decode(image, r.address - self.start, r.type, r.word_order)) for r in self._outputs]
+        decode = codecs.decode
+        raw = [float(decode(image, offset, kind, order)) for offset, kind, order in self._output_words]
         control = self.params.control_word
         if control is not None:
-            word = image[control.address - self.start]
+            word = image[control.address - start]
             if word & control.reset and word != control.enable:
                 self.emulator.reset_fault()
             self.emulator.set_enabled(word == control.enable)
         self.emulator.command(raw)
 
     def _refresh(self) -> None:
-        image, start = self._image, self.start
-        for value, r in zip(self.emulator.raw_inputs(), self._inputs):
-            codecs.encode(value, r.type, r.word_order, image, r.address - start)
+        image, start, encode = self._image, self.start, codecs.encode
+        for value, (offset, kind, order) in zip(self.emulator.raw_inputs(), self._input_words):
+            encode(value, kind, order, image, offset)
         if self.params.status_word is not None:
             word = STATUS_ENABLED if self.emulator.enabled else STATUS_DISABLED
             if self.emulator.faulted:

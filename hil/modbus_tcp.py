@@ -73,6 +73,8 @@ class TcpSlave:
         self.drive = drive
         self.server = PduServer(drive)
         self.unit = drive.params.device_id
+        self._emulator = drive.emulator
+        self._faults = drive.emulator.faults
         self.host = host
         self._family = socket.AF_INET6 if ":" in host else socket.AF_INET
         self._selector = selectors.DefaultSelector()
@@ -81,7 +83,7 @@ class TcpSlave:
         self._selector.register(self._wake, selectors.EVENT_READ, self._wake)
         self._connections: dict[socket.socket, _Connection] = {}
         #: requests waiting for their latency: (due, order, connection, transaction id, PDU)
-        self._held: list[tuple[float, int, _Connection, int, bytes]] = []
+        self._held: list[tuple[float, int, _Connection, int, bytearray]] = []
         self._order = itertools.count()
         self._running = True
         self._listener: socket.socket | None = self._listen(port)
@@ -151,7 +153,7 @@ class TcpSlave:
     def _receive(self, connection: _Connection) -> None:
         fill = connection.fill
         try:
-            got = connection.sock.recv_into(connection.view[fill:])
+            got = connection.sock.recv_into(connection.view[fill:] if fill else connection.view)
         except BlockingIOError:
             return
         except OSError:
@@ -170,7 +172,7 @@ class TcpSlave:
             if end > fill:
                 break   # the rest of this request is in a later segment
             if length > 1:
-                self._request(connection, transaction, unit, bytes(buffer[start + 7:end]))
+                self._request(connection, transaction, unit, buffer[start + 7:end])
                 if not connection.open:
                     return
             start = end
@@ -179,7 +181,7 @@ class TcpSlave:
         connection.fill = fill - start
 
     # -- requests and replies ---------------------------------------------------------
-    def _request(self, connection: _Connection, transaction: int, unit: int, pdu: bytes) -> None:
+    def _request(self, connection: _Connection, transaction: int, unit: int, pdu: bytearray) -> None:
         if unit != self.unit:
             self._send(connection, transaction, unit, exception(pdu[0], GATEWAY_TARGET_FAILED))
             return
@@ -187,7 +189,7 @@ class TcpSlave:
         if refusal is not None:
             self._send(connection, transaction, unit, refusal)
             return
-        delay = self.drive.emulator.faults.delay()
+        delay = self._faults.delay()
         if delay > 0.0:
             if pdu[0] == 23:
                 self.server.act(pdu, read=False)   # FC23's write is applied at once, its read waits
@@ -205,9 +207,8 @@ class TcpSlave:
                 self._send(connection, transaction, self.unit, reply)
 
     def _send(self, connection: _Connection, transaction: int, unit: int, pdu: bytes) -> None:
-        emulator = self.drive.emulator
-        faults = emulator.faults
-        if faults.suppress_reply(emulator.now()):
+        faults = self._faults
+        if faults.suppress_reply(self._emulator.now()):
             return
         frame = faults.damage(MBAP.pack(transaction, 0, len(pdu) + 1, unit) + pdu, 4, 6)
         try:
@@ -219,8 +220,8 @@ class TcpSlave:
 
     # -- the planned link-down ---------------------------------------------------------
     def _poll_link(self) -> None:
-        faults = self.drive.emulator.faults
-        down = faults.link_down(self.drive.emulator.now())
+        faults = self._faults
+        down = faults.link_down(self._emulator.now())
         if down and self._listener is not None:
             self._close_link()
             faults.report_link(True)

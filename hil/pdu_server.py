@@ -38,7 +38,7 @@ def exception(function: int, code: int) -> bytes:
 
 
 class PduServer:
-    """Answers request PDUs (``bytes``, from the function code on) on ``drive``'s register image."""
+    """Answers request PDUs (``bytes`` or ``bytearray``, from the function code on) on ``drive``'s register image."""
 
     def __init__(self, drive) -> None:
         self.drive = drive
