@@ -82,22 +82,29 @@ class ModbusDrive:
         """Whether the registers ``address`` .. ``address + count - 1`` are all in the image."""
         return self.start <= address and address + count <= self.start + self.count
 
-    def read(self, address: int, count: int) -> list[int]:
-        """A valid read request (inside the image: :meth:`holds`): the registers ``address`` .. ``address + count - 1``."""
-        self._request_seen()
-        self.requests += 1
+    def read(self, address: int, count: int, seen: bool = True) -> list[int]:
+        """A valid read request (inside the image: :meth:`holds`): the registers ``address`` .. ``address + count - 1``.
+
+        ``seen=False``: its arrival was already taken (:meth:`seen`), by a slave that answers it later.
+        """
+        if seen:
+            self.seen(reading=True)
         self._refresh()
         return self._image[address - self.start:address - self.start + count]
 
-    def write(self, address: int, values: list[int]) -> None:
-        """A valid write request (inside the image: :meth:`holds`)."""
-        self._request_seen()
+    def write(self, address: int, values: list[int], seen: bool = True) -> None:
+        """A valid write request (inside the image: :meth:`holds`); ``seen`` as for :meth:`read`."""
+        if seen:
+            self.seen()
         self._written(address, values)
 
-    def _request_seen(self) -> None:
-        """Any valid request feeds the communication timeout, unless the drive supervises a life word."""
+    def seen(self, reading: bool = False) -> None:
+        """A valid request arrived: it feeds the communication timeout, unless the drive supervises a life word;
+        a read is counted in :attr:`requests`."""
         if self.params.heartbeat is None:
             self.emulator.watchdog.feed()
+        if reading:
+            self.requests += 1
 
     def _written(self, address: int, values: list[int]) -> None:
         """Apply uint16 ``values`` written from ``address`` on (inside the image)."""

@@ -19,7 +19,8 @@ Faults (:class:`rtctl_hil.faults.FaultInjector`), where pymodbus's server had th
 
 * latency: a request the drive acts on waits ``delay()`` s before it is
   applied and answered (a slow drive takes its time before it acts; FC23:
-  in its read part, its write is applied at once); the other requests and
+  in its read part, its write is applied at once); it feeds the drive's
+  watchdog, and a read is counted, when it arrives; the other requests and
   connections are served meanwhile;
 * suppressed replies (silent, dropped) and damaged ones (Modbus TCP has no
   CRC: the MBAP length is damaged so the frame cannot decode), for every
@@ -191,8 +192,9 @@ class TcpSlave:
             return
         delay = self._faults.delay()
         if delay > 0.0:
+            self.server.arrived(pdu)   # the watchdog is fed, a read counted, when the request arrives
             if pdu[0] == 23:
-                self.server.act(pdu, read=False)   # FC23's write is applied at once, its read waits
+                self.server.act(pdu, read=False, seen=False)   # FC23's write is applied at once, its read waits
             heapq.heappush(self._held, (time.monotonic() + delay, next(self._order), connection, transaction, pdu))
             return
         self._send(connection, transaction, unit, self.server.act(pdu))
@@ -202,7 +204,7 @@ class TcpSlave:
         held = self._held
         while held and held[0][0] <= now:
             _, _, connection, transaction, pdu = heapq.heappop(held)
-            reply = self.server.act(pdu, write=False)
+            reply = self.server.act(pdu, write=False, seen=False)
             if connection.open:
                 self._send(connection, transaction, self.unit, reply)
 

@@ -74,29 +74,39 @@ class PduServer:
                 else exception(function, ILLEGAL_ADDRESS)
         return exception(function, ILLEGAL_FUNCTION)
 
-    def act(self, pdu: bytes, write: bool = True, read: bool = True) -> bytes:
+    def arrived(self, pdu: bytes) -> None:
+        """What an accepted request does when it arrives, for a slave that acts on it later (a slow drive):
+        its write (part) and its read (part) are seen by the drive (:meth:`ModbusDrive.seen`)."""
+        function = pdu[0]
+        if function != 3:
+            self.drive.seen()
+        if function == 3 or function == 23:
+            self.drive.seen(reading=True)
+
+    def act(self, pdu: bytes, write: bool = True, read: bool = True, seen: bool = True) -> bytes:
         """Apply a request :meth:`refusal` accepted; its reply PDU.
 
         FC23's two parts can be applied apart: ``read=False`` applies only its
         write (the reply is then b""), ``write=False`` only its read (a slow
         drive writes at once and reads when its latency has passed).
+        ``seen=False``: :meth:`arrived` has already been called for it.
         """
         function, drive = pdu[0], self.drive
         if function == 3:
             start, count = _RANGE.unpack_from(pdu, 1)
-            return self._registers(3, drive.read(start, count))
+            return self._registers(3, drive.read(start, count, seen))
         if function == 6:
             address, value = _RANGE.unpack_from(pdu, 1)
-            drive.write(address, [value])
+            drive.write(address, [value], seen)
             return bytes(pdu[:5])
         if function == 16:
             start, count, _ = _WRITE.unpack_from(pdu, 1)
-            drive.write(start, list(self._words[count].unpack_from(pdu, 6)))
+            drive.write(start, list(self._words[count].unpack_from(pdu, 6)), seen)
             return bytes(pdu[:5])
         start, count, write_start, write_count, _ = _READ_WRITE.unpack_from(pdu, 1)
         if write:
-            drive.write(write_start, list(self._words[write_count].unpack_from(pdu, 10)))
-        return self._registers(23, drive.read(start, count)) if read else b""
+            drive.write(write_start, list(self._words[write_count].unpack_from(pdu, 10)), seen)
+        return self._registers(23, drive.read(start, count, seen)) if read else b""
 
     def answer(self, pdu: bytes) -> bytes:
         """The reply PDU to a request: its exception, or the request applied."""

@@ -223,7 +223,8 @@ def test_a_slow_drive_holds_its_reply_without_holding_up_other_clients():
             assert _reply(other)[7] == 0xC1
             assert _silent(slow) == b"", "the slow drive's reply is still held"
             assert drive.emulator.commanded == (1000.0, 1.0), "FC23's write part is applied at once"
-            assert drive.requests == 0, "its read part waits"
+            assert drive.requests == 1, "counted when it arrived"
+            assert drive.emulator.watchdog.last_request > 0.0, "the watchdog fed when it arrived"
             assert _reply(slow)[7] == 23
             assert drive.requests == 1
             slow.sendall(mbap(struct.pack(">BHHB2H", 16, 10, 2, 4, 2000, 0), 3))
