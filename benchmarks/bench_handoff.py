@@ -9,11 +9,13 @@ rounds alternated (best of each):
               mapped values under a sequence counter) and ``WebDashboard.on_cycle``
               (7 trend signals into its FeedRing), as bare housekeepers with
               their rings, without their processes;
-``handoff``   :meth:`rtctl.scan.handoff.Handoff.on_cycle` with a live
+``handoff``   :class:`rtctl.scan.handoff.Handoff`'s ``on_cycle`` with a live
               housekeeping process reading the ring: one ``struct.pack_into``
-              of the whole row (every input, output, trace signal, written value,
-              the cycle's figures and counters, the online parameters), the
-              request compare, and every 100th cycle the heartbeat check;
+              of the row (every input, output, trace signal, written value, the
+              cycle's figures), the compare of the stats' change count (the
+              counters, GC figures and online parameters go to the changes ring
+              only in a cycle they changed in: none here), the request compare,
+              and every 100th cycle the heartbeat check;
 ``nothing``   a housekeeper whose on_cycle does nothing: the loop's own cost, for
               the net figures (each mode minus it).
 

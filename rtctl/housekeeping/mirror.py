@@ -10,7 +10,9 @@ same reading methods (``trace``, ``trace_names``, ``parameters()``,
 ``status()``, ``retained_state()``).  For each row taken from the
 :class:`~rtctl.scan.rings.SharedRing` the mirror fills its image, program
 and ``applied`` lists, feeds its own :class:`~rtctl.scan.stats.ScanStats`
-(latency, program, cycle, CPU and period histograms, counters, GC figures) and
+(latency, program, cycle, CPU and period histograms), applies the change
+records of the changes ring up to the row's cycle (counters, GC figures,
+parameters' values: the scan writes one only in a cycle they changed in) and
 calls every housekeeper's ``on_cycle``.  ``mailbox.post`` writes the group
 to the :class:`~rtctl.scan.control_block.ControlBlock` and returns a
 :class:`~rtctl.scan.lifecycle.ParameterChange` whose ``done`` is set when the
@@ -27,7 +29,7 @@ from collections import deque
 from rtctl.image import ProcessImage
 from rtctl.scan.clock import MonotonicClock, SimulatedClock
 from rtctl.scan.control_block import ControlBlock
-from rtctl.scan.handoff import TAIL, row_format
+from rtctl.scan.handoff import CHANGES, TAIL, change_format, row_format
 from rtctl.scan.lifecycle import CycleStatus, Mailbox, ParameterChange, State
 from rtctl.scan.rings import FINAL_STATE, FINISHED, HEARTBEAT, READ, SharedRing
 from rtctl.scan.stats import ScanStats
@@ -143,6 +145,7 @@ class Mirror:
     def __init__(self, setup: dict) -> None:
         fd, width, capacity = setup["ring"]
         self.ring = SharedRing(fd, width, capacity)
+        self.changes = SharedRing(*setup["changes"])
         control_fd, states = setup["control"]
         self.control = ControlBlock(control_fd, states)
         self.period_s = setup["period"]
@@ -163,8 +166,11 @@ class Mirror:
         self.housekeepers: tuple = ()
         self.finished = False
         n_in, n_out, n_trace = len(self.image.inputs), len(self.image.outputs), len(self.program.trace)
-        self._unpack = struct.Struct(row_format(n_in, n_out, n_trace, len(self.program.names))).iter_unpack
+        self._unpack = struct.Struct(row_format(n_in, n_out, n_trace)).iter_unpack
+        self._unpack_changes = struct.Struct(change_format(len(self.program.names))).iter_unpack
         self._cuts = (2, 2 + n_in, 2 + n_in + n_out, 2 + n_in + n_out + n_trace, 2 + n_in + 2 * n_out + n_trace)
+        #: change records taken, not yet applied (their cycle's row is not yet taken), oldest first
+        self._pending: deque = deque()
         self._previous: tuple | None = None
         self._lost_seen = 0
 
@@ -180,6 +186,8 @@ class Mirror:
         """Take the new rows, run the housekeepers on each, pass requests and verdicts; returns the rows taken."""
         payload, rows = self.ring.take()
         finished = self.ring.header[FINISHED]   # after the take: set before the last row is counted
+        changes, _ = self.changes.take()        # after the rows: a taken row's records were written before it
+        self._pending.extend(self._unpack_changes(changes))
         end = self.ring.header[READ]
         first = end - rows
         if self.ring.lost != self._lost_seen:
@@ -205,17 +213,30 @@ class Mirror:
 
     def _load(self, row: tuple) -> None:
         a, b, c, d, e = self._cuts
-        self.cycle, self.t = int(row[0]), row[1]
+        self.cycle, self.t = row[0], row[1]
+        pending = self._pending
+        while pending and pending[0][0] <= self.cycle:
+            self._apply(pending.popleft())
         self.image.inputs[:] = row[a:b]
         self.image.outputs[:] = row[b:c]
         self.program.trace[:] = row[c:d]
         self.applied[:] = row[d:e]
-        tail = dict(zip(TAIL, row[e:e + len(TAIL)]))
-        self.program.values[:] = row[e + len(TAIL):]
-        self.cycle_status, self.cycle_io, self.overrun_slots = (int(tail["cycle_status"]), int(tail["cycle_io"]),
-                                                                int(tail["overrun_slots"]))
-        self.last_latency_ns, self.last_program_ns = int(tail["last_latency_ns"]), int(tail["last_program_ns"])
+        tail = dict(zip(TAIL, row[e:]))
+        self.cycle_status, self.cycle_io = tail["cycle_status"], tail["cycle_io"]
+        self.overrun_slots = tail["overrun_slots"]
+        self.last_latency_ns, self.last_program_ns = tail["last_latency_ns"], tail["last_program_ns"]
         self._feed_stats(tail)
+
+    def _apply(self, record: tuple) -> None:
+        """A change record: the counters, GC figures and parameters' values from its cycle on."""
+        s = self.stats
+        figures = dict(zip(CHANGES, record[1:]))
+        for name in ("overruns_runtime", "overruns_host", "missed_slots", "safe_cycles", "io_bad_cycles"):
+            setattr(s, name, figures[name])
+        g = s.gc
+        g.count, g.total, g.minimum, g.maximum = (figures["gc_count"], figures["gc_total_ns"], figures["gc_min_ns"],
+                                                  figures["gc_max_ns"])
+        self.program.values[:] = record[1 + len(CHANGES):]
 
     def _feed_stats(self, tail: dict) -> None:
         s = self.stats
@@ -226,15 +247,10 @@ class Mirror:
             if self.cycle_status == _OK:
                 s.program.add(self.last_program_ns)
         if previous is not None and previous[0] == self.cycle - 1:
-            s.cycle.add(int(tail["cycle_total_ns"] - previous[2]["cycle_total_ns"]))
-            s.cpu.add(int(tail["cpu_total_ns"] - previous[2]["cpu_total_ns"]))
+            s.cycle.add(tail["cycle_total_ns"] - previous[2]["cycle_total_ns"])
+            s.cpu.add(tail["cpu_total_ns"] - previous[2]["cpu_total_ns"])
             if self.cycle_status <= CycleStatus.SAFE:
                 s.period.add(int((self.t - previous[1]) * 1e9 + 0.5))
-        for name in ("overruns_runtime", "overruns_host", "missed_slots", "safe_cycles", "io_bad_cycles"):
-            setattr(s, name, int(tail[name]))
-        g = s.gc
-        g.count, g.total, g.minimum, g.maximum = (int(tail["gc_count"]), int(tail["gc_total_ns"]),
-                                                  int(tail["gc_min_ns"]), int(tail["gc_max_ns"]))
 
     def _final(self) -> None:
         """The final row is loaded: the run's end state and reason (the housekeepers' stop records the row)."""
@@ -259,4 +275,5 @@ class Mirror:
 
     def close(self) -> None:
         self.ring.close()
+        self.changes.close()
         self.control.close()

@@ -5,7 +5,7 @@ housekeeper in it: no log, HMI or dashboard is opened), writes rows into the
 shared ring as a scan would, and waits until the process has taken one and
 sent a request back (a stop) that the scan side took and answered.  The
 figure says how long the start took, the process's niceness and scheduling
-policy, and the sizes of the rows' ring and the request block.
+policy, and the sizes of the rows' and the changes' rings and the request block.
 """
 
 from __future__ import annotations
@@ -59,7 +59,8 @@ def housekeeping(profile) -> CheckResult:
             time.sleep(0.001)
         answered = bool(link.ring.header[READ] and link.control.words[POSTED] and link.control.free())
         sizes = (f"rows ring {link.ring.nbytes / 1024:.0f} KiB ({link.ring.capacity} rows x {link.ring.width} "
-                 f"float64), requests {link.control.nbytes / 1024:.0f} KiB")
+                 f"float64), changes ring {link.changes.nbytes / 1024:.0f} KiB, requests "
+                 f"{link.control.nbytes / 1024:.0f} KiB")
     finally:
         link.stop()
     figure = f"attached in {attached_ms:.0f} ms; nice {nice}, {policy}; {sizes}"

@@ -5,19 +5,25 @@ housekeeping process (:mod:`rtctl.housekeeping`), so that no thread of theirs
 shares the scan's interpreter lock; the scan process runs one Python thread.
 :class:`Handoff` is the executor housekeeper that feeds it:
 
-* ``start`` makes the rows' :class:`~rtctl.scan.rings.SharedRing` and the
-  :class:`~rtctl.scan.control_block.ControlBlock`, starts
+* ``start`` makes the rows' and the changes' :class:`~rtctl.scan.rings.SharedRing`
+  and the :class:`~rtctl.scan.control_block.ControlBlock`, starts
   ``python -m rtctl.housekeeping.process`` (their descriptors inherited), sends
   it what it needs to build the housekeepers (the profile, the run's options,
   the column and parameter names) and waits for its "ready";
 * ``on_cycle`` (the scan thread) writes the cycle's row -- cycle, t, inputs,
-  outputs, trace, the values written, cycle status, I/O status, skipped slots,
-  wake-up latency, program time, the cumulative cycle and CPU time, the
-  counters, the GC figures and the online parameters' values -- with one
-  ``struct.pack_into`` (:func:`row_format`) and advances the ring's counter; compares the request
-  counter with the last one taken (a parameter group is decoded and posted into
-  the executor's own Mailbox, its verdict written back one cycle later); and
-  every ~100 ms of scan time looks at the housekeeping side's heartbeat;
+  outputs, trace, the values written, and :data:`TAIL`: cycle status, I/O
+  status, skipped slots, wake-up latency, program time, the cumulative cycle
+  and CPU time -- with one ``struct.pack_into`` (:func:`row_format`) and
+  advances the ring's counter.  What changes rarely -- the counters, the GC
+  figures (:data:`CHANGES`) and the online parameters' values -- goes into
+  the changes ring, one record tagged with the cycle, only in a cycle where
+  the stats' ``changes`` moved or the parameters may have (a request waits, a
+  ramp moves): the mirror applies each record from its cycle's row on.  It
+  compares the request counter with the last one taken (a parameter group is
+  decoded and posted into the executor's own Mailbox, its verdict written back
+  one cycle later); and every ~100 ms of scan time looks at the housekeeping
+  side's heartbeat.  ``start`` compiles it for the run's columns
+  (:data:`WRITER`);
 * ``stop`` (after the executor wrote the safe outputs) writes the final row and
   the final state and reason, sets "finished", and waits for the figures the
   run prints (log rows, HMI and web totals, retain writes).
@@ -45,8 +51,31 @@ from rtctl.scan.rings import FINAL_STATE, FINISHED, HEADER_BYTES, HEARTBEAT, REA
 _perf_ns = time.perf_counter_ns
 #: the row's columns after the image, trace and written values (the executor's attribute or stats figure)
 TAIL = ("cycle_status", "cycle_io", "overrun_slots", "last_latency_ns", "last_program_ns", "cycle_total_ns",
-        "cpu_total_ns", "overruns_runtime", "overruns_host", "missed_slots", "safe_cycles", "io_bad_cycles",
-        "gc_count", "gc_total_ns", "gc_min_ns", "gc_max_ns")
+        "cpu_total_ns")
+#: a change record's columns after its cycle, before the parameters' values (stats counters, GC figures)
+CHANGES = ("overruns_runtime", "overruns_host", "missed_slots", "safe_cycles", "io_bad_cycles",
+           "gc_count", "gc_total_ns", "gc_min_ns", "gc_max_ns")
+#: the scan thread's ``on_cycle``, compiled by ``start`` with ``{columns}`` the run's ``inputs[0], ...,
+#: outputs[0], ..., trace[0], ..., applied[0], ...`` (the executor's and program's lists, filled in place
+#: every cycle): cycle ``n``'s row in one ``pack_into`` of positional arguments (~0.15 µs less than
+#: ``*``-unpacking the lists: no argument tuple is built), its count advanced; a change record when the stats'
+#: ``changes`` moved or the parameters may have changed; requests; every ~100 ms the heartbeat.  Its names are
+#: bound once in its own namespace (~0.2 µs less than a method's attribute loads).
+WRITER = """\
+def on_cycle(n, t, image, program):
+    w = header[WRITTEN]
+    if lossless and w - header[READ] >= mask and handoff.lost is None:
+        handoff._wait_for_room(w)
+    if handoff._request is not None or handoff._ramping or mailbox.ramps or stats.changes != handoff._changes_seen:
+        handoff._record(n, program)
+    pack(buffer, HEADER_BYTES + (w & mask) * row_bytes, n, t, {columns}executor.cycle_status, executor.cycle_io,
+         executor.overrun_slots, executor.last_latency_ns, executor.last_program_ns, cycle_time.total, cpu_time.total)
+    header[WRITTEN] = w + 1
+    if handoff._request is not None or words[POSTED] != handoff._taken:
+        handoff._requests(n, program)
+    if n >= handoff._next_check:
+        handoff._check(n, program)
+"""
 #: heartbeat checks, s of scan time apart; published status() texts, s apart
 CHECK_EVERY_S = 0.1
 STATUS_EVERY_S = 1.0
@@ -59,15 +88,22 @@ RING_SECONDS = 2.0
 FINISH_WAIT_S = 30.0
 
 
-def row_width(image, program, parameters: int) -> int:
-    """Columns of a row: cycle, t, inputs, outputs, trace, written values, :data:`TAIL`, parameters."""
-    return 2 + len(image.inputs) + 2 * len(image.outputs) + len(program.trace) + len(TAIL) + parameters
+def row_width(image, program) -> int:
+    """Columns of a row: cycle, t, inputs, outputs, trace, written values, :data:`TAIL`."""
+    return 2 + len(image.inputs) + 2 * len(image.outputs) + len(program.trace) + len(TAIL)
 
 
-def row_format(inputs: int, outputs: int, trace: int, parameters: int) -> str:
+def row_format(inputs: int, outputs: int, trace: int) -> str:
     """The row's ``struct`` format: the cycle and :data:`TAIL` as int64 (packing an int as a double costs
-    ~2x a double), t, the image, trace, written values and parameters as float64; 8 bytes a column."""
-    return f"=qd{inputs + 2 * outputs + trace}d{len(TAIL)}q{parameters}d"
+    ~2x a double), t, the image, trace and written values as float64; 8 bytes a column, native order and
+    size (both sides run on one machine; ~10 % cheaper to pack than ``=``, and 8-byte columns need no
+    padding)."""
+    return f"@qd{inputs + 2 * outputs + trace}d{len(TAIL)}q"
+
+
+def change_format(parameters: int) -> str:
+    """A change record's ``struct`` format: its cycle and :data:`CHANGES` as int64, the parameters as float64."""
+    return f"@q{len(CHANGES)}q{parameters}d"
 
 
 class Handoff:
@@ -82,6 +118,8 @@ class Handoff:
         ``hmi``, ``status``, ``retain``), a dict of plain values.
     policy
         ``"safe-stop"`` or ``"continue"`` (the profile's ``scan.housekeeping_lost``).
+
+    Its ``on_cycle`` is made by :meth:`start` for the run (:data:`WRITER`).
     """
 
     def __init__(self, profile, options: dict, policy: str = "safe-stop") -> None:
@@ -93,6 +131,8 @@ class Handoff:
         #: what the housekeeping side reported at the end: {"log": ..., "hmi": ..., "web": ..., "retain": ...}
         self.reported: dict = {}
         self.ring: SharedRing | None = None
+        #: the counters', GC figures' and parameters' records, one per cycle they changed in
+        self.changes: SharedRing | None = None
         self.control: ControlBlock | None = None
         # it starts the HMI and web endpoints (each up to STARTUP_TIMEOUT) before it answers
         self._child = ChildProcess("rtctl.housekeeping.process", "housekeeping process",
@@ -113,18 +153,18 @@ class Handoff:
         self._names = tuple(program.parameters())
         self._params = [float(v) for v in program.parameters().values()]
         self._state_names = tuple(program.retained_state())
-        width = row_width(image, program, len(self._names))
+        width = row_width(image, program)
         capacity = 1 << max(10, math.ceil(RING_SECONDS / executor.period_s - 1).bit_length())
         self.ring = SharedRing.create(width, capacity)
+        # as long as the rows' ring (one record a row at most): it loses a record only with its row (drop-oldest),
+        # and the simulated clock's wait for room in the rows' ring keeps it lossless too
+        self.changes = SharedRing.create(1 + len(CHANGES) + len(self._names), capacity, "rtctl-changes")
         self.control = ControlBlock.create(len(self._state_names))
-        self._pack = struct.Struct(row_format(len(image.inputs), len(image.outputs), len(program.trace),
-                                              len(self._names))).pack_into
-        self._row_bytes = 8 * width
-        # what on_cycle reads, one attribute each
-        self._header, self._buffer, self._mask = self.ring.header, self.ring.buffer, self.ring.mask
-        self._words, self._mailbox = self.control.words, executor.mailbox
-        self._stats, self._gc = executor.stats, executor.stats.gc
-        self._lossless = executor.clock.simulated
+        self._pack_change = struct.Struct(change_format(len(self._names))).pack_into
+        self._stats, self._gc, self._mailbox = executor.stats, executor.stats.gc, executor.mailbox
+        self._changes_seen = -1     # the first cycle writes a record
+        self._recorded: tuple = ()
+        self.on_cycle = self._writer(executor)
         self._check_every = max(1, round(CHECK_EVERY_S / executor.period_s))
         self._status_every = max(1, round(STATUS_EVERY_S / CHECK_EVERY_S))
         self._checks = 0
@@ -136,7 +176,7 @@ class Handoff:
         self._publish_status = self.options.get("status") and not self.profile.status
         try:
             self._child.start(self._setup(executor, width, capacity), "housekeeping process",
-                              pass_fds=(self.ring.fd, self.control.fd))
+                              pass_fds=(self.ring.fd, self.changes.fd, self.control.fd))
         except BaseException:
             self._close()
             raise
@@ -144,6 +184,7 @@ class Handoff:
     def _setup(self, executor, width: int, capacity: int) -> dict:
         program, image = executor.program, executor.image
         return {"profile": self.profile, "options": self.options, "ring": (self.ring.fd, width, capacity),
+                "changes": (self.changes.fd, self.changes.width, capacity),
                 "control": (self.control.fd, len(self._state_names)), "period": executor.period_s,
                 "simulated": executor.clock.simulated, "inputs": list(image.input_names),
                 "outputs": list(image.output_names), "trace": list(program.trace_names),
@@ -153,28 +194,41 @@ class Handoff:
                 "status": self._status_text(program), "max_steps": executor.mailbox.max_steps}
 
     # -- the scan thread -----------------------------------------------------------------------
-    def on_cycle(self, n: int, t: float, image, program) -> None:
-        """Write cycle ``n``'s row (one pack, one counter store), then look at requests and the heartbeat."""
-        header = self._header
-        w = header[WRITTEN]
-        if self._lossless and w - header[READ] >= self._mask and self.lost is None:
-            self._wait_for_room(w)
+    def _writer(self, executor):
+        """The executor's ``on_cycle(n, t, image, program)`` for this run (:data:`WRITER`, compiled once)."""
+        image, program, ring = executor.image, executor.program, self.ring
+        columns = "".join(f"{name}[{k}], " for name, values in (("inputs", image.inputs), ("outputs", image.outputs),
+                                                              ("trace", program.trace), ("applied", executor.applied))
+                          for k in range(len(values)))
+        names = {"handoff": self, "executor": executor, "header": ring.header, "buffer": ring.buffer,
+                 "mask": ring.mask, "row_bytes": 8 * ring.width, "stats": executor.stats,
+                 "mailbox": executor.mailbox, "words": self.control.words, "cycle_time": executor.stats.cycle,
+                 "cpu_time": executor.stats.cpu, "lossless": executor.clock.simulated, "inputs": image.inputs,
+                 "outputs": image.outputs, "trace": program.trace, "applied": executor.applied,
+                 "pack": struct.Struct(row_format(len(image.inputs), len(image.outputs), len(program.trace))).pack_into,
+                 "WRITTEN": WRITTEN, "READ": READ, "POSTED": POSTED, "HEADER_BYTES": HEADER_BYTES}
+        exec(compile(WRITER.format(columns=columns), "<rtctl.scan.handoff.WRITER>", "exec"), names)
+        return names["on_cycle"]
+
+    def _record(self, n: int, program) -> None:
+        """The counters, GC figures and parameters from cycle ``n`` on into the changes ring, if they changed."""
         if self._request is not None or self._ramping or self._mailbox.ramps:
             self._refresh_parameters(program)
-        ex, s, g = self._executor, self._stats, self._gc
-        self._pack(self._buffer, HEADER_BYTES + (w & self._mask) * self._row_bytes, n, t,
-                   *image.inputs, *image.outputs, *program.trace, *ex.applied, ex.cycle_status, ex.cycle_io,
-                   ex.overrun_slots, ex.last_latency_ns, ex.last_program_ns, s.cycle.total, s.cpu.total,
-                   s.overruns_runtime, s.overruns_host, s.missed_slots, s.safe_cycles, s.io_bad_cycles,
+        s, g = self._stats, self._gc
+        # before the figures are read: a change while they are read is recorded again the next cycle
+        self._changes_seen = s.changes
+        figures = (s.overruns_runtime, s.overruns_host, s.missed_slots, s.safe_cycles, s.io_bad_cycles,
                    g.count, g.total, g.minimum, g.maximum, *self._params)
-        header[WRITTEN] = w + 1
-        if self._request is not None or self._words[POSTED] != self._taken:
-            self._requests(n, program)
-        if n >= self._next_check:
-            self._check(n, program)
+        if figures == self._recorded:
+            return
+        self._recorded = figures
+        ring = self.changes
+        w = ring.header[WRITTEN]
+        self._pack_change(ring.buffer, HEADER_BYTES + (w & ring.mask) * 8 * ring.width, n, *figures)
+        ring.header[WRITTEN] = w + 1
 
     def _refresh_parameters(self, program) -> None:
-        """The parameters' present values into the row (after a mailbox drain, and while a ramp moves)."""
+        """The parameters' present values for the change record (after a mailbox drain, and while a ramp moves)."""
         values = program.parameters()
         self._params[:] = [float(values[name]) for name in self._names]
         self._ramping = bool(self._mailbox.ramps)
@@ -259,6 +313,7 @@ class Handoff:
     def _finish(self, executor) -> None:
         self._request = None
         self._refresh_parameters(executor.program)
+        self._record(executor.cycle, executor.program)      # a group the last drain applied, for the last row
         self.control.publish_final(executor.fault_reason or executor.stop_reason or "")
         self.ring.header[FINAL_STATE] = list(State).index(executor.state)
         # "finished" names the last row before it is counted: a reader that takes it knows it is the last
@@ -274,7 +329,7 @@ class Handoff:
             pass
 
     def _close(self) -> None:
-        for shared in (self.ring, self.control):
+        for shared in (self.ring, self.changes, self.control):
             if shared is not None:
                 shared.close()
 

@@ -126,6 +126,20 @@ class Histogram:
                 "mean": self.total / self.count / 1e3, "resolution": resolution}
 
 
+def _counter(name: str) -> property:
+    """A :class:`ScanStats` counter whose every store advances the stats' ``changes`` (see there)."""
+    slot = "_" + name
+
+    def get(stats) -> int:
+        return getattr(stats, slot)
+
+    def put(stats, value: int) -> None:
+        setattr(stats, slot, value)
+        stats.changes += 1
+
+    return property(get, put)
+
+
 class ScanStats:
     """Everything the executor counts about its cycles.
 
@@ -155,6 +169,14 @@ class ScanStats:
     :class:`StealMeter`), otherwise a host stall (``overruns_host``): the time
     went to a late wake-up or to the host taking the CPU away.
 
+    ``changes`` advances at every store of a counter (``overruns_runtime``,
+    ``overruns_host``, ``missed_slots``, ``io_bad_cycles``, ``safe_cycles``)
+    and after every garbage-collector pass: the hand-off
+    (:mod:`rtctl.scan.handoff`) compares it, one integer a cycle, and sends the
+    counters and GC figures only when it moved.  The counters are stored
+    rarely (an overrun, a bad or safe cycle), so the store's extra ~0.2 µs
+    costs nothing in a normal cycle.
+
     Parameters
     ----------
     period_ns
@@ -164,6 +186,11 @@ class ScanStats:
     """
 
     HISTOGRAMS = ("latency", "cycle", "cpu", "program", "period", "gc")
+    overruns_runtime = _counter("overruns_runtime")
+    overruns_host = _counter("overruns_host")
+    missed_slots = _counter("missed_slots")
+    io_bad_cycles = _counter("io_bad_cycles")
+    safe_cycles = _counter("safe_cycles")
 
     def __init__(self, period_ns: int = 0, simulated: bool = False) -> None:
         self.simulated = simulated
@@ -175,6 +202,8 @@ class ScanStats:
         self.period = Histogram(origin_ns=period_ns - FINE_SPAN_NS // 2)
         self.gc = Histogram()
         self.cycles = 0
+        #: stores of a counter and GC passes so far (see above)
+        self.changes = 0
         self.overruns_runtime = 0
         self.overruns_host = 0
         self.missed_slots = 0
@@ -208,6 +237,7 @@ class ScanStats:
         elif self._gc_start:
             self.gc.add(time.perf_counter_ns() - self._gc_start)
             self._gc_start = 0
+            self.changes += 1
 
     def watch_gc(self) -> None:
         if self.gc_callback not in gc.callbacks:
