@@ -19,7 +19,11 @@ rounds alternated (best of each):
 ``nothing``   a housekeeper whose on_cycle does nothing: the loop's own cost, for
               the net figures (each mode minus it).
 
-    python -m benchmarks.bench_handoff [--calls 200000] [--rounds 3]
+    python -m benchmarks.bench_handoff [--calls 200000] [--rounds 3] [--cpu]
+
+``--cpu`` times the benchmark thread's CPU time instead of wall time: on a
+host loaded by other jobs it leaves out the time they took the CPU away (the
+reader's cache traffic on the other core still counts).
 """
 
 from __future__ import annotations
@@ -69,21 +73,23 @@ class _Nothing:
         pass
 
 
-def _per_cycle(calls: int, image, program, keepers) -> float:
-    """ns per cycle of calling every keeper's on_cycle."""
-    start = time.perf_counter_ns()
+def _per_cycle(calls: int, image, program, keepers, clock=time.perf_counter_ns) -> float:
+    """ns per cycle (of ``clock``) of calling every keeper's on_cycle."""
+    start = clock()
     for n in range(calls):
         t = n * 1e-3
         for keeper in keepers:
             keeper.on_cycle(n, t, image, program)
-    return (time.perf_counter_ns() - start) / calls
+    return (clock() - start) / calls
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--calls", type=int, default=200_000)
     parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--cpu", action="store_true", help="time the thread's CPU time, not wall time")
     args = parser.parse_args(argv)
+    clock = time.thread_time_ns if args.cpu else time.perf_counter_ns
     profile = load_profile("quanser-rip")
     with tempfile.TemporaryDirectory() as tmp:
         old = _executor(profile)
@@ -94,15 +100,17 @@ def main(argv=None) -> int:
         best = {"keepers": float("inf"), "handoff": float("inf"), "nothing": float("inf")}
         try:
             for _ in range(args.rounds):
-                best["keepers"] = min(best["keepers"], _per_cycle(args.calls, old.image, old.program, keepers))
-                best["handoff"] = min(best["handoff"], _per_cycle(args.calls, new.image, new.program, [link]))
-                best["nothing"] = min(best["nothing"], _per_cycle(args.calls, new.image, new.program, [_Nothing()]))
+                best["keepers"] = min(best["keepers"], _per_cycle(args.calls, old.image, old.program, keepers, clock))
+                best["handoff"] = min(best["handoff"], _per_cycle(args.calls, new.image, new.program, [link], clock))
+                best["nothing"] = min(best["nothing"], _per_cycle(args.calls, new.image, new.program, [_Nothing()],
+                                                                  clock))
             width, lost = link.ring.width, link.ring.header[0] - link.ring.header[1]
         finally:
             link.stop()
             keepers[0].stop()
     print(f"quanser-rip ({len(old.image.inputs)} inputs, {len(old.image.outputs)} outputs, "
-          f"{len(old.program.trace)} trace signals), best of {args.rounds} x {args.calls} cycles, ns per cycle:")
+          f"{len(old.program.trace)} trace signals), best of {args.rounds} x {args.calls} cycles, "
+          f"ns per cycle ({'thread CPU' if args.cpu else 'wall'} time):")
     net = {mode: best[mode] - best["nothing"] for mode in ("keepers", "handoff")}
     print(f"  keepers (Recorder + HmiServer + WebDashboard on_cycle): {best['keepers']:7.0f}  net {net['keepers']:6.0f}")
     print(f"  handoff (one {width}-column row into shared memory):   {best['handoff']:7.0f}  net {net['handoff']:6.0f}"
