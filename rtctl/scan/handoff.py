@@ -18,7 +18,9 @@ shares the scan's interpreter lock; the scan process runs one Python thread.
   figures (:data:`CHANGES`) and the online parameters' values -- goes into
   the changes ring, one record tagged with the cycle, only in a cycle where
   the stats' ``changes`` moved or the parameters may have (a request waits, a
-  ramp moves): the mirror applies each record from its cycle's row on.  It
+  ramp moves): the mirror applies each record from its cycle's row on (a
+  cycle that writes one -- a bad or safe cycle, an overrun, a GC pass, a
+  ramp's step -- costs ~1.4 µs more, thread CPU time).  It
   compares the request counter with the last one taken (a parameter group is
   decoded and posted into the executor's own Mailbox, its verdict written back
   one cycle later); and every ~100 ms of scan time looks at the housekeeping
@@ -161,7 +163,7 @@ class Handoff:
         self.changes = SharedRing.create(1 + len(CHANGES) + len(self._names), capacity, "rtctl-changes")
         self.control = ControlBlock.create(len(self._state_names))
         self._pack_change = struct.Struct(change_format(len(self._names))).pack_into
-        self._stats, self._gc, self._mailbox = executor.stats, executor.stats.gc, executor.mailbox
+        self._stats, self._mailbox = executor.stats, executor.mailbox
         self._changes_seen = -1     # the first cycle writes a record
         self._recorded: tuple = ()
         self.on_cycle = self._writer(executor)
@@ -214,11 +216,10 @@ class Handoff:
         """The counters, GC figures and parameters from cycle ``n`` on into the changes ring, if they changed."""
         if self._request is not None or self._ramping or self._mailbox.ramps:
             self._refresh_parameters(program)
-        s, g = self._stats, self._gc
+        stats = self._stats
         # before the figures are read: a change while they are read is recorded again the next cycle
-        self._changes_seen = s.changes
-        figures = (s.overruns_runtime, s.overruns_host, s.missed_slots, s.safe_cycles, s.io_bad_cycles,
-                   g.count, g.total, g.minimum, g.maximum, *self._params)
+        self._changes_seen = stats.changes
+        figures = (*stats.counters(), *self._params)
         if figures == self._recorded:
             return
         self._recorded = figures

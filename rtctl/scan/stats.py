@@ -231,6 +231,13 @@ class ScanStats:
     def overruns(self) -> int:
         return self.overruns_runtime + self.overruns_host
 
+    def counters(self) -> tuple[int, ...]:
+        """The counters and GC figures the hand-off sends when ``changes`` moved, in
+        :data:`rtctl.scan.handoff.CHANGES`' order (read from their slots, not through the properties: one call)."""
+        g = self.gc
+        return (self._overruns_runtime, self._overruns_host, self._missed_slots, self._safe_cycles,
+                self._io_bad_cycles, g.count, g.total, g.minimum, g.maximum)
+
     def gc_callback(self, phase: str, info: dict) -> None:
         if phase == "start":
             self._gc_start = time.perf_counter_ns()
