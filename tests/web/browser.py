@@ -114,20 +114,31 @@ class DashboardRun:
 
 
 @contextmanager
-def browser_beside_run(workdir: Path, **run_options):
-    """``(run, driver)``: a headless Chromium and a :class:`DashboardRun` (``run_options``) serving; both ended after.
-
-    The browser starts first: its start-up is the heaviest load on the machine.
-    """
+def browser():
+    """A headless Chromium (:func:`start_browser`) in a fresh user-data dir; quit and removed after."""
     user_data = profile_dir()
     driver = start_browser(user_data)
+    try:
+        yield driver
+    finally:
+        driver.quit()
+        remove(user_data)
+
+
+@contextmanager
+def run_beside(driver, workdir: Path, **run_options):
+    """``(run, driver)``: a :class:`DashboardRun` (``run_options``) serving beside a started browser; ended after.
+
+    The browser is started before the run (once, for all the tests that share it): its start-up is the
+    heaviest load on the machine.  After the run the browser is left on a blank page (the run's page, its
+    event stream and its timers closed).
+    """
     run = DashboardRun(workdir, **run_options)
     try:
         wait_until_served(run.url + "api/session", run.process)
         yield run, driver
     finally:
-        driver.quit()
-        remove(user_data)
+        driver.get("about:blank")
         run.close()
 
 

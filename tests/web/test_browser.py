@@ -33,7 +33,7 @@ import time
 import pytest
 
 from tests.processes import child_pid, housekeeping_pid
-from tests.web.browser import OVERRIDE, browser_beside_run, browser_missing, screenshot_target
+from tests.web.browser import OVERRIDE, browser_missing, run_beside, screenshot_target
 
 pytestmark = pytest.mark.skipif(browser_missing() is not None, reason=str(browser_missing()))
 
@@ -46,8 +46,8 @@ LINGER = 8.0
 
 
 @pytest.fixture
-def session(tmp_path):
-    with browser_beside_run(tmp_path, extra=("--web-linger", f"{LINGER:g}")) as pair:
+def session(chromium, tmp_path):
+    with run_beside(chromium, tmp_path, extra=("--web-linger", f"{LINGER:g}")) as pair:
         yield pair
 
 
@@ -272,14 +272,14 @@ plant:
 FAULT_LINGER = 20.0
 
 
-def test_an_operator_acknowledges_the_fault_reloads_and_exports(tmp_path):
+def test_an_operator_acknowledges_the_fault_reloads_and_exports(chromium, tmp_path):
     downloads = tmp_path / "downloads"
     downloads.mkdir()
     log = tmp_path / "run.csv"
     override = tmp_path / "fall-override.yaml"
     override.write_text(OVERRIDE.read_text() + FALL)
-    with browser_beside_run(tmp_path, extra=("--web-linger", f"{FAULT_LINGER:g}", "--log", str(log)),
-                            override=override) as (run, driver):
+    with run_beside(chromium, tmp_path, extra=("--web-linger", f"{FAULT_LINGER:g}", "--log", str(log)),
+                    override=override) as (run, driver):
         wait = _Wait(driver, run)
         driver.get(run.url)
         # the fault: its alarm on top with Acknowledge, the verdict line, the safe outputs

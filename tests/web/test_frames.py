@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from tests.hmi.harness import Run, wait_for
-from tests.web.browser import browser_beside_run, browser_missing
+from tests.web.browser import run_beside
 from tests.web.test_dashboard import Page, _dashboard, profile  # noqa: F401  (the fixture)
 
 UPDATES = 5
@@ -64,11 +64,8 @@ def test_a_stream_starts_with_the_history_and_its_blocks_decode_to_the_json_valu
 
 
 @pytest.fixture
-def browser_run(tmp_path):
-    missing = browser_missing()
-    if missing:
-        pytest.skip(missing)
-    with browser_beside_run(tmp_path, duration=120.0) as pair:
+def browser_run(chromium, tmp_path):
+    with run_beside(chromium, tmp_path, duration=120.0) as pair:
         yield pair
 
 
