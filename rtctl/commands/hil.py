@@ -129,12 +129,15 @@ def serve(args: argparse.Namespace) -> int:
                              f"the plant runs SCHED_OTHER\n")
     emulator.start()
     threading.Thread(target=announce_release, name="announce-release", daemon=True).start()
+    timer = None
     try:
         if args.link in ("modbus-tcp", "modbus-rtu"):
             from rtctl_hil.modbus_server import serve as serve_modbus
 
-            if args.duration:
-                threading.Timer(args.duration, os.kill, (os.getpid(), signal.SIGTERM)).start()
+            if args.duration:  # ends the serve as a SIGTERM would; cancelled when a signal ends it first
+                timer = threading.Timer(args.duration, os.kill, (os.getpid(), signal.SIGTERM))
+                timer.daemon = True
+                timer.start()
             serve_modbus(emulator, params, args.link, args.host, args.port, ready,
                          (signal.SIGINT, signal.SIGTERM))
         else:
@@ -145,6 +148,8 @@ def serve(args: argparse.Namespace) -> int:
             stop.wait(args.duration)
             device.stop()
     finally:
+        if timer is not None:
+            timer.cancel()
         emulator.stop()
     if args.record:
         emulator.save_record(args.record)
