@@ -195,6 +195,7 @@ class Executor:
         safe = self.output_stage.safe
         duration_ns, max_cycles = self.duration_ns, self.max_cycles
         steal = self._steal if self._steal is not None and self._steal.available else None
+        add_program, mail_pending = stats.program.add, self.mailbox.pending
         # on the simulated clock only the program's compute time is real (ScanStats): no CPU clock read per cycle
         wall = not clock.simulated
         cpu_start = program_ns = 0
@@ -240,7 +241,7 @@ class Executor:
                     p0 = _perf_ns()
                     reason = program.scan(t, dt, image)
                     self.last_program_ns = program_ns = _perf_ns() - p0
-                    stats.program.add(program_ns)
+                    add_program(program_ns)
                     if reason is not None:
                         self._fault(t, reason)
                         self.fault_inputs_read = True
@@ -289,7 +290,7 @@ class Executor:
                 bad_cycles = 0
             for keeper in keepers:
                 keeper.on_cycle(self.cycle, t, image, program)
-            if self.mailbox.pending():
+            if mail_pending():
                 self.mailbox.drain(self.cycle, program.set_parameter, program.parameters, dt)
             self.cycle += 1
 

@@ -13,7 +13,7 @@ starts, as one line.
 
 from __future__ import annotations
 
-from array import array
+import struct
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -30,8 +30,6 @@ from rtctl.transports.sim import LinkImpairment, SimTransport
 #: the most cycles one recorded run holds (each cycle: time, inputs, outputs, applied, states, trace, compute
 #: time, 8 bytes each, recorded and then copied once into the result)
 MAX_RECORDED_CYCLES = 1_000_000
-#: values a recorder keeps on its list before moving them into its float array (512 KiB of references)
-CHUNK_VALUES = 65_536
 
 
 def duration_bound(profile: Profile) -> tuple[float, str]:
@@ -72,13 +70,15 @@ class SimulationResult:
 
 
 class Recorder:
-    """Housekeeper that keeps every cycle's values as one row of floats, without per-cycle containers.
+    """Housekeeper that keeps every cycle's values as one row of doubles, without keeping Python floats.
 
     A row is the cycle's time, inputs, outputs, applied outputs, plant states,
-    program trace and compute time (s).  Rows go onto one list (references to
-    floats that exist anyway: ``list +=`` is several times cheaper per cycle
-    than ``array.extend``) and move into one flat float array, 8 bytes a value,
-    every :data:`CHUNK_VALUES` values.  Used by :func:`simulate` and by
+    program trace and compute time (s), packed by one :class:`struct.Struct`
+    call (native doubles, 8 bytes a value, bit for bit) onto one bytearray.
+    That is cheaper per cycle than gathering the floats on a list and moving
+    them into an ``array('d')`` in chunks (the array converts value by value,
+    and the floats kept alive until then cost allocations of their own):
+    1.3-1.5 µs of a 14 µs cycle, against 0.5-0.7 µs packed.  Used by :func:`simulate` and by
     :mod:`rtctl.testing` (whose sessions read the run so far).  A run the
     program faulted ends with the faulting scan's row (see ``fault_inputs_read`` of
     :class:`~rtctl.scan.executor.Executor`): its inputs and plant state, the program's outputs, the safe
@@ -87,28 +87,28 @@ class Recorder:
 
     def __init__(self, transport: SimTransport) -> None:
         self.transport = transport
-        self.data = array("d")
-        self._row: list[float] = []
+        #: the rows so far, native doubles
+        self.data = bytearray()
 
     def start(self, executor) -> None:
         self.executor = executor
         self._applied = executor.applied
+        self._pack = struct.Struct(f"{self._width(self._groups(executor, executor.program))}d").pack
+
+    def _groups(self, executor, program: Program) -> dict[str, tuple[str, ...]]:
+        """The recorded signals' names by group, in row order (after the time; the compute time ends a row)."""
+        image = executor.image
+        return {"inputs": image.input_names, "outputs": image.output_names, "applied": image.output_names,
+                "states": self.transport.model.state_names, "trace": program.trace_names}
+
+    @staticmethod
+    def _width(groups: dict[str, tuple[str, ...]]) -> int:
+        """Values in one row: the time, every group's signals, the compute time."""
+        return 2 + sum(len(names) for names in groups.values())
 
     def on_cycle(self, n: int, t: float, image, program: Program) -> None:
-        row = self._row
-        row.append(t)
-        row += image.inputs
-        row += image.outputs
-        row += self._applied
-        row += self.transport.x
-        row += program.trace
-        row.append(self.executor.last_program_ns * 1e-9)
-        if len(row) >= CHUNK_VALUES:
-            self._move()
-
-    def _move(self) -> None:
-        self.data.fromlist(self._row)
-        self._row.clear()
+        self.data += self._pack(t, *image.inputs, *image.outputs, *self._applied, *self.transport.x,
+                                *program.trace, self.executor.last_program_ns * 1e-9)
 
     def stop(self) -> None:
         executor = self.executor
@@ -116,18 +116,14 @@ class Recorder:
             # the scan the program faulted in: its inputs and plant state, the safe outputs written at the stop
             self.on_cycle(executor.cycle, executor.t, executor.image, executor.program)
         # the executor holds this recorder: without this the two are a reference cycle, and a finished run's
-        # executor (~10 MB of timing histograms) waits for the garbage collector, which with the few Python
+        # executor (megabytes of timing histograms) waits for the garbage collector, which with the few Python
         # objects a run makes came late: a campaign worker grew by that much per trial
         self.executor = None
 
     def result(self, executor, program: Program, controller: str, profile: Profile) -> SimulationResult:
         """Every cycle recorded so far as a :class:`SimulationResult` (copies: the recorder may go on)."""
-        self._move()
-        image = executor.image
-        groups = {"inputs": image.input_names, "outputs": image.output_names, "applied": image.output_names,
-                  "states": self.transport.model.state_names, "trace": program.trace_names}
-        width = 2 + sum(len(names) for names in groups.values())
-        rows = np.frombuffer(self.data, dtype=float).reshape(-1, width)
+        groups = self._groups(executor, program)
+        rows = np.frombuffer(self.data, dtype=float).reshape(-1, self._width(groups))
         column = 1
         found = {}
         for group, names in groups.items():

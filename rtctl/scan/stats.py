@@ -45,12 +45,24 @@ class Histogram:
 
     def __init__(self, origin_ns: int = 0) -> None:
         self.origin = max(0, int(origin_ns) // COARSE_NS * COARSE_NS)
-        self.fine = [0] * FINE_BINS
-        self.coarse = [0] * COARSE_BINS
         self.count = 0
         self.total = 0
         self.minimum = 1 << 62
         self.maximum = 0
+
+    def __getattr__(self, name: str):
+        """The bins (``fine``, ``coarse``: 1.6 MB), allocated by the first :meth:`add` that needs them.
+
+        A run leaves some histograms empty (the simulated clock fills only
+        ``program`` and ``gc``); allocating and freeing their bins cost ~1 ms
+        each per run.  Readers of an empty histogram never touch the bins; :meth:`add`
+        allocates them before it counts, so a histogram that counts a value has them.
+        """
+        if name == "fine" or name == "coarse":
+            self.fine = [0] * FINE_BINS
+            self.coarse = [0] * COARSE_BINS
+            return getattr(self, name)
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     def add(self, value_ns: int) -> None:
         if value_ns < 0:
@@ -73,8 +85,10 @@ class Histogram:
 
         Empty bins are skipped by ``itertools.compress``, at C speed: of the
         200 000 bins a run fills few, and walking all of them in Python cost
-        ~3 ms per percentile (18 per run summary).
+        ~3 ms per percentile (18 per run summary).  Nothing for an empty histogram.
         """
+        if not self.count:
+            return
         coarse, fine, origin = self.coarse, self.fine, self.origin
         below = origin // COARSE_NS
         for i in compress(range(below), coarse):

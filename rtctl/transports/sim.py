@@ -103,6 +103,7 @@ class SimTransport(Transport):
         self.inputs = [0.0] * len(self.model.input_names)        # held physical inputs
         self._driven = [0.0] * len(self.model.input_names)       # inputs + disturbances
         self._offsets = [0.0] * len(self.model.input_names)
+        self._input_indices = tuple(range(len(self.model.input_names)))
         self.disturbances = DisturbanceSet(tuple(profile.plant.disturbances) + tuple(disturbances), self.model)
         self._sensor = tuple(
             (i, self.model.output_names.index(c.source), ChannelScaling(c.scaling, c.name).to_raw, c.noise)
@@ -188,10 +189,13 @@ class SimTransport(Transport):
         driven, offsets, inputs = self._driven, self._offsets, self.inputs
         disturbances = self.disturbances
         if disturbances.empty:  # offsets stay 0.0: the same sums, once for all sub-steps
-            for j in range(len(inputs)):
+            for j in self._input_indices:
                 driven[j] = inputs[j] + offsets[j]
-            for k in range(n):
-                x = step(t0 + k * h, x, driven, h)
+            if n == 1:  # a scan period within max_step: t0 + 0 * h is t0 (never -0.0)
+                x = step(t0, x, driven, h)
+            else:
+                for k in range(n):
+                    x = step(t0 + k * h, x, driven, h)
         else:
             for k in range(n):
                 tk = t0 + k * h

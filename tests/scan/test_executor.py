@@ -357,3 +357,23 @@ def test_the_simulated_clock_keeps_only_the_program_time_and_reads_no_cpu_clock(
     assert stats.cycles == 5 and stats.program.count == 5 and reads == []
     # wake-up latency, cycle time, cycle CPU and period are the simulated clock's own values: not kept
     assert (stats.latency.count, stats.cycle.count, stats.cpu.count, stats.period.count) == (0, 0, 0, 0)
+
+
+def test_histograms_a_run_leaves_empty_allocate_no_bins():
+    import tracemalloc
+
+    from rtctl.scan.stats import FINE_BINS, Histogram, ScanStats
+
+    tracemalloc.start()
+    try:
+        stats = ScanStats(period_ns=1_000_000, simulated=True)
+        empty = tracemalloc.get_traced_memory()[0]
+        stats.program.add(1_500)
+        one = tracemalloc.get_traced_memory()[0]
+    finally:
+        tracemalloc.stop()
+    # six histograms of 200 000 bins would be ~9.6 MB; the one that counted a value holds its 1.6 MB
+    assert empty < 100_000 and 8 * FINE_BINS <= one - empty
+    assert stats.program.percentile(50) == 1_500.0 and stats.latency.summary() == {"count": 0}
+    assert stats.cycle.count_above(0) == 0 and stats.cycle.percentile(99) != stats.cycle.percentile(99)  # NaN
+    assert not hasattr(Histogram(), "bins")  # any other name is still an AttributeError
