@@ -183,7 +183,9 @@ class SimTransport(Transport):
         span = t - self.t
         if span <= 0.0:
             return
-        n = int(span / self.max_step - 1e-9) + 1
+        max_step = self.max_step
+        # within one max_step, span / max_step <= 1 and the formula's n is 1: skip its int() and divisions
+        n = 1 if span <= max_step else int(span / max_step - 1e-9) + 1
         h = span / n
         step, x, t0 = self._step, self.x, self.t
         driven, offsets, inputs = self._driven, self._offsets, self.inputs
