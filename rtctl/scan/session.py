@@ -77,8 +77,10 @@ class Recorder:
     call (native doubles, 8 bytes a value, bit for bit) onto one bytearray.
     That is cheaper per cycle than gathering the floats on a list and moving
     them into an ``array('d')`` in chunks (the array converts value by value,
-    and the floats kept alive until then cost allocations of their own):
-    1.3-1.5 µs of a 14 µs cycle, against 0.5-0.7 µs packed.  Used by :func:`simulate` and by
+    and the floats kept alive until then cost allocations of their own): for
+    quanser-rip's 14 values, 2.3 µs per cycle against 1.6 µs packed (recorded
+    minus not recorded, 25 s runs, least CPU time of 5 rounds, this 2-core VM
+    under load).  Used by :func:`simulate` and by
     :mod:`rtctl.testing` (whose sessions read the run so far).  A run the
     program faulted ends with the faulting scan's row (see ``fault_inputs_read`` of
     :class:`~rtctl.scan.executor.Executor`): its inputs and plant state, the program's outputs, the safe
