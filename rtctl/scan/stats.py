@@ -45,34 +45,34 @@ class Histogram:
 
     def __init__(self, origin_ns: int = 0) -> None:
         self.origin = max(0, int(origin_ns) // COARSE_NS * COARSE_NS)
+        # the bins (1.6 MB) are allocated by the first add: a run leaves some histograms empty (the simulated
+        # clock fills only program and gc), and allocating and freeing them cost ~1 ms each per run.  Readers
+        # of an empty histogram never touch them; add allocates them before it counts.  (Not __getattr__:
+        # a class with one gets no specialised attribute access, which made every add ~20 % slower.)
+        self.fine: list[int] | None = None
+        self.coarse: list[int] | None = None
         self.count = 0
         self.total = 0
         self.minimum = 1 << 62
         self.maximum = 0
 
-    def __getattr__(self, name: str):
-        """The bins (``fine``, ``coarse``: 1.6 MB), allocated by the first :meth:`add` that needs them.
-
-        A run leaves some histograms empty (the simulated clock fills only
-        ``program`` and ``gc``); allocating and freeing their bins cost ~1 ms
-        each per run.  Readers of an empty histogram never touch the bins; :meth:`add`
-        allocates them before it counts, so a histogram that counts a value has them.
-        """
-        if name == "fine" or name == "coarse":
-            self.fine = [0] * FINE_BINS
-            self.coarse = [0] * COARSE_BINS
-            return getattr(self, name)
-        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
-
     def add(self, value_ns: int) -> None:
         if value_ns < 0:
             value_ns = 0
         offset = value_ns - self.origin
-        if 0 <= offset < FINE_SPAN_NS:
-            self.fine[offset // FINE_NS] += 1
-        else:
-            index = value_ns // COARSE_NS
-            self.coarse[index if index < COARSE_BINS else COARSE_BINS - 1] += 1
+        try:
+            if 0 <= offset < FINE_SPAN_NS:
+                self.fine[offset // FINE_NS] += 1
+            else:
+                index = value_ns // COARSE_NS
+                self.coarse[index if index < COARSE_BINS else COARSE_BINS - 1] += 1
+        except TypeError:  # None is not subscriptable: the first value, allocate the bins (no cost until raised)
+            if self.fine is not None:
+                raise
+            self.fine = [0] * FINE_BINS
+            self.coarse = [0] * COARSE_BINS
+            self.add(value_ns)
+            return
         self.count += 1
         self.total += value_ns
         if value_ns < self.minimum:

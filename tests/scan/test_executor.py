@@ -376,4 +376,6 @@ def test_histograms_a_run_leaves_empty_allocate_no_bins():
     assert empty < 100_000 and 8 * FINE_BINS <= one - empty
     assert stats.program.percentile(50) == 1_500.0 and stats.latency.summary() == {"count": 0}
     assert stats.cycle.count_above(0) == 0 and stats.cycle.percentile(99) != stats.cycle.percentile(99)  # NaN
-    assert not hasattr(Histogram(), "bins")  # any other name is still an AttributeError
+    with pytest.raises(TypeError):  # not a count of ns: refused as before, the bins kept
+        stats.program.add(1.5)
+    assert stats.program.count == 1 and Histogram().fine is None
