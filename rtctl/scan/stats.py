@@ -45,8 +45,12 @@ class Histogram:
 
     def __init__(self, origin_ns: int = 0) -> None:
         self.origin = max(0, int(origin_ns) // COARSE_NS * COARSE_NS)
-        self.fine = [0] * FINE_BINS
-        self.coarse = [0] * COARSE_BINS
+        # the bins (1.6 MB) are allocated by the first add: a run leaves some histograms empty (the simulated
+        # clock fills only program and gc), and allocating and freeing them cost ~1 ms each per run.  Readers
+        # of an empty histogram never touch them; add allocates them before it counts.  (Not __getattr__:
+        # a class with one gets no specialised attribute access, which made every add ~20 % slower.)
+        self.fine: list[int] | None = None
+        self.coarse: list[int] | None = None
         self.count = 0
         self.total = 0
         self.minimum = 1 << 62
@@ -56,11 +60,19 @@ class Histogram:
         if value_ns < 0:
             value_ns = 0
         offset = value_ns - self.origin
-        if 0 <= offset < FINE_SPAN_NS:
-            self.fine[offset // FINE_NS] += 1
-        else:
-            index = value_ns // COARSE_NS
-            self.coarse[index if index < COARSE_BINS else COARSE_BINS - 1] += 1
+        try:
+            if 0 <= offset < FINE_SPAN_NS:
+                self.fine[offset // FINE_NS] += 1
+            else:
+                index = value_ns // COARSE_NS
+                self.coarse[index if index < COARSE_BINS else COARSE_BINS - 1] += 1
+        except TypeError:  # None is not subscriptable: the first value, allocate the bins (no cost until raised)
+            if self.fine is not None:
+                raise
+            self.fine = [0] * FINE_BINS
+            self.coarse = [0] * COARSE_BINS
+            self.add(value_ns)
+            return
         self.count += 1
         self.total += value_ns
         if value_ns < self.minimum:
@@ -73,8 +85,10 @@ class Histogram:
 
         Empty bins are skipped by ``itertools.compress``, at C speed: of the
         200 000 bins a run fills few, and walking all of them in Python cost
-        ~3 ms per percentile (18 per run summary).
+        ~3 ms per percentile (18 per run summary).  Nothing for an empty histogram.
         """
+        if not self.count:
+            return
         coarse, fine, origin = self.coarse, self.fine, self.origin
         below = origin // COARSE_NS
         for i in compress(range(below), coarse):

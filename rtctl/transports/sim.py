@@ -103,6 +103,7 @@ class SimTransport(Transport):
         self.inputs = [0.0] * len(self.model.input_names)        # held physical inputs
         self._driven = [0.0] * len(self.model.input_names)       # inputs + disturbances
         self._offsets = [0.0] * len(self.model.input_names)
+        self._input_indices = tuple(range(len(self.model.input_names)))
         self.disturbances = DisturbanceSet(tuple(profile.plant.disturbances) + tuple(disturbances), self.model)
         self._sensor = tuple(
             (i, self.model.output_names.index(c.source), ChannelScaling(c.scaling, c.name).to_raw, c.noise)
@@ -182,16 +183,21 @@ class SimTransport(Transport):
         span = t - self.t
         if span <= 0.0:
             return
-        n = int(span / self.max_step - 1e-9) + 1
+        max_step = self.max_step
+        # within one max_step, span / max_step <= 1 and the formula's n is 1: skip its int() and divisions
+        n = 1 if span <= max_step else int(span / max_step - 1e-9) + 1
         h = span / n
         step, x, t0 = self._step, self.x, self.t
         driven, offsets, inputs = self._driven, self._offsets, self.inputs
         disturbances = self.disturbances
         if disturbances.empty:  # offsets stay 0.0: the same sums, once for all sub-steps
-            for j in range(len(inputs)):
+            for j in self._input_indices:
                 driven[j] = inputs[j] + offsets[j]
-            for k in range(n):
-                x = step(t0 + k * h, x, driven, h)
+            if n == 1:  # a scan period within max_step: t0 + 0 * h is t0 (never -0.0)
+                x = step(t0, x, driven, h)
+            else:
+                for k in range(n):
+                    x = step(t0 + k * h, x, driven, h)
         else:
             for k in range(n):
                 tk = t0 + k * h
