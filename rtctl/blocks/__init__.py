@@ -9,38 +9,55 @@ nothing.  Every block has ``parameters()`` / ``set_parameter(name, value)``
 ``restore(values)`` (:mod:`rtctl.blocks.block`); a program reaches all of its
 blocks by ``block.parameter`` through :class:`BlockSet`.  docs/blocks.md
 lists every block with its inputs, outputs, parameters and units.
+
+Each name is imported from its module on first use, so a program that uses
+one block (``from rtctl.blocks.limits import Limit``) loads that module, not
+the whole library.
 """
 
-from rtctl.blocks.bistables import RS, SR
-from rtctl.blocks.block import Block, Range
-from rtctl.blocks.calculus import Derivative, Integral
-from rtctl.blocks.counters import CTD, CTU, CTUD
-from rtctl.blocks.edges import F_TRIG, R_TRIG
-from rtctl.blocks.filters import FirstOrderLag, MovingAverage
-from rtctl.blocks.least_squares import LeastSquares
-from rtctl.blocks.limits import Deadband, Hysteresis, Limit, LimitAlarm
-from rtctl.blocks.pid import Pid
-from rtctl.blocks.pid190 import Pid190, Pid190Words, gains_from_words, words_from_gains
-from rtctl.blocks.program import BlockSet
-from rtctl.blocks.pulse import PulseScaling
-from rtctl.blocks.ramps import Ramp
-from rtctl.blocks.scl import LinearScale, from_bcd, require_binary, signed_word, to_bcd
-from rtctl.blocks.selection import limit, maximum, minimum, mux, select
-from rtctl.blocks.timers import TOF, TON, TP
-from rtctl.blocks.travel_guard import TRAVEL_GUARD, TravelGuard
-from rtctl.blocks.zoning import Zoning, wrap_angle
+from __future__ import annotations
 
+import importlib
+from typing import Any
+
+#: module of this package -> the names it exports here
+_MODULES = {
+    "bistables": ("RS", "SR"),
+    "block": ("Block", "Range"),
+    "calculus": ("Derivative", "Integral"),
+    "counters": ("CTD", "CTU", "CTUD"),
+    "edges": ("F_TRIG", "R_TRIG"),
+    "filters": ("FirstOrderLag", "MovingAverage"),
+    "least_squares": ("LeastSquares",),
+    "limits": ("Deadband", "Hysteresis", "Limit", "LimitAlarm"),
+    "pid": ("Pid",),
+    "pid190": ("Pid190", "Pid190Words", "gains_from_words", "words_from_gains"),
+    "program": ("BlockSet",),
+    "pulse": ("PulseScaling",),
+    "ramps": ("Ramp",),
+    "scl": ("LinearScale", "from_bcd", "require_binary", "signed_word", "to_bcd"),
+    "selection": ("limit", "maximum", "minimum", "mux", "select"),
+    "timers": ("TOF", "TON", "TP"),
+    "travel_guard": ("TRAVEL_GUARD", "TravelGuard"),
+    "zoning": ("Zoning", "wrap_angle"),
+}
 #: CODESYS / IEC spellings of the blocks whose rtctl class name differs
-HYSTERESIS, LIMIT, LIMITALARM, DEADBAND, RAMP, PID = Hysteresis, Limit, LimitAlarm, Deadband, Ramp, Pid
-INTEGRAL, DERIVATIVE, SEL, MUX, MIN, MAX = Integral, Derivative, select, mux, minimum, maximum
-SCL = LinearScale
+_ALIASES = {"HYSTERESIS": "Hysteresis", "LIMIT": "Limit", "LIMITALARM": "LimitAlarm", "DEADBAND": "Deadband",
+            "RAMP": "Ramp", "PID": "Pid", "INTEGRAL": "Integral", "DERIVATIVE": "Derivative", "SEL": "select",
+            "MUX": "mux", "MIN": "minimum", "MAX": "maximum", "SCL": "LinearScale"}
+_HOME = {name: module for module, names in _MODULES.items() for name in names}
 
-__all__ = [
-    "Block", "BlockSet", "CTD", "CTU", "CTUD", "DEADBAND", "DERIVATIVE", "Deadband", "Derivative", "FirstOrderLag",
-    "F_TRIG", "HYSTERESIS", "Hysteresis", "INTEGRAL", "Integral", "LIMIT", "LIMITALARM", "LeastSquares", "Limit",
-    "LimitAlarm", "LinearScale", "MAX", "MIN", "MUX", "MovingAverage", "PID", "Pid", "Pid190", "Pid190Words", "PulseScaling",
-    "RAMP", "RS", "R_TRIG", "Ramp", "Range", "SCL", "SEL", "SR", "TOF", "TON", "TP", "TRAVEL_GUARD", "TravelGuard",
-    "Zoning", "from_bcd",
-    "gains_from_words", "limit", "maximum", "minimum", "mux", "require_binary", "select", "signed_word", "to_bcd",
-    "words_from_gains", "wrap_angle",
-]
+__all__ = sorted([*_HOME, *_ALIASES])
+
+
+def __getattr__(name: str) -> Any:
+    target = _ALIASES.get(name, name)
+    if target not in _HOME:
+        raise AttributeError(f"module 'rtctl.blocks' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"rtctl.blocks.{_HOME[target]}"), target)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

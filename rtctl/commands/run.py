@@ -20,20 +20,23 @@ import argparse
 import json
 import signal
 import sys
+from typing import TYPE_CHECKING
 
 from rtctl.errors import HOUSEKEEPING_LOST_EXIT, ConfigError, RuntimeFault
 from rtctl.log.settle import SettleVerdict
 from rtctl.log.verdict import BalanceVerdict
 from rtctl.plant import require
 from rtctl.profile.loader import load_profile, merge_overrides, read_override
-from rtctl.retain.store import RetainStore
-from rtctl.scan.handoff import Handoff
 from rtctl.scan.lifecycle import State
 from rtctl.commands.arguments import check_writable, seconds
 from rtctl.log.fileformat import format_of
 from rtctl.scan.preflight import preflight
 from rtctl.scan.runtime import build_executor, check_feasible
 from rtctl.scan.stats import format_summary
+
+if TYPE_CHECKING:
+    from rtctl.retain.store import RetainStore
+    from rtctl.scan.handoff import Handoff
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -90,8 +93,7 @@ def main(args: argparse.Namespace) -> int:
                         sim_options=sim_options)
     program, transport = checked.program, checked.transport
     warnings: list[str] = []
-    retain = RetainStore.for_run(profile, args.controller or profile.controller, program, enabled=not args.no_retain,
-                                 write=not args.fast, say=_say)
+    retain = _retain_store(profile, args, program)
     retained = retain.restore(program) if retain is not None else None
 
     def warn(message: str) -> None:
@@ -195,6 +197,16 @@ def _write_stats(path: str, figures: dict) -> None:
         sys.stderr.write(f"rtctl run: warning: --stats-json {path}: not written: {exc.strerror or exc}\n")
 
 
+def _retain_store(profile, args, program) -> RetainStore | None:
+    """The run's retain store (:meth:`RetainStore.for_run`); rtctl.retain is imported only for a ``retain`` section."""
+    if profile.retain is None:
+        return None
+    from rtctl.retain.store import RetainStore
+
+    return RetainStore.for_run(profile, args.controller or profile.controller, program, enabled=not args.no_retain,
+                               write=not args.fast, say=_say)
+
+
 def _handoff(profile, args, retain) -> Handoff | None:
     """The housekeeping process of this run (logger, status line, HMI server, dashboard), or None without them.
 
@@ -209,6 +221,8 @@ def _handoff(profile, args, retain) -> Handoff | None:
                "linger": profile.web.linger if profile.web is not None else 0.0}
     if not (options["log"] or options["hmi"] or options["status"] or profile.web is not None):
         return None
+    from rtctl.scan.handoff import Handoff   # multiprocessing, sockets, shared memory: only with a housekeeper
+
     return Handoff(profile, options, profile.scan.housekeeping_lost)
 
 

@@ -1,9 +1,9 @@
 """``hmi.allow``: the client addresses the HMI server admits, as ``ipaddress`` networks.
 
 Its own module so that the start-up check of an HMI configuration
-(:class:`rtctl.hmi.server.HmiServer`, built by ``rtctl run``'s preflight even
-when no server is started, as with ``--fast``) does not import the endpoint,
-which brings asyncio and pymodbus's server with it.
+(:mod:`rtctl.hmi.sources`, made by ``rtctl run``'s preflight even when no
+server is started, as with ``--fast``) does not import the endpoint, which
+brings asyncio and pymodbus's server with it.
 """
 
 from __future__ import annotations

@@ -39,7 +39,6 @@ cycle at whose end the change was applied: the data log's row with that
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 import sys
 import threading
@@ -47,11 +46,9 @@ import time
 from array import array
 from collections import deque
 from dataclasses import dataclass
-from types import SimpleNamespace
 
-from rtctl.errors import ConfigError
-from rtctl.hmi.allow import allowed_networks
-from rtctl.hmi.register_map import DEVICE_FAILURE, ILLEGAL_VALUE, RAMPED, RegisterMap, served_registers
+from rtctl.hmi.register_map import DEVICE_FAILURE, ILLEGAL_VALUE, RAMPED
+from rtctl.hmi.sources import resolve, served_map
 from rtctl.profile.schema import HmiConfig
 from rtctl.scan.child_process import ChildProcess
 from rtctl.scan.lifecycle import State
@@ -61,12 +58,6 @@ log = logging.getLogger("rtctl.hmi")
 
 #: ``status:state`` word values
 STATE_CODES = {State.CONFIGURED: 0, State.ACTIVE: 1, State.STOPPED: 2, State.FAULT: 3}
-#: ``stats:`` counters (plain counts)
-STATS_COUNTERS = ("cycles", "overruns", "overruns_runtime", "overruns_host", "missed_slots",
-                  "io_bad_cycles", "safe_cycles")
-#: ``stats:HISTOGRAM.FIELD``: histograms of durations, fields in seconds
-STATS_HISTOGRAMS = ("latency", "cycle", "cpu", "program", "period", "gc")
-STATS_FIELDS = ("min", "max", "mean", "count")
 
 
 @dataclass(frozen=True)
@@ -108,14 +99,7 @@ class HmiServer:
     def __init__(self, config: HmiConfig, where: str = "hmi", controller: str | None = None,
                  announce=None) -> None:
         self.announce = announce
-        if controller is not None:
-            config = dataclasses.replace(config, registers=served_registers(config.registers, controller))
-        self.config = config
-        self.map = RegisterMap(config.registers, config.read_only, where=f"{where}: hmi.registers")
-        try:
-            allowed_networks(config.allow)
-        except ValueError as exc:
-            raise ConfigError(f"{where}: hmi.allow: expected IP addresses or networks; {exc}") from None
+        self.config, self.map = served_map(config, where, controller)
         self.where = where
         self.port: int | None = None
         self.changes: deque[Change] = deque(maxlen=10_000)
@@ -187,51 +171,9 @@ class HmiServer:
         self.stop()
 
     # -- sources ---------------------------------------------------------------------
-    def check_sources(self, image, program) -> None:
-        """Raise ConfigError for a register whose source ``image`` or ``program`` lacks (start-up check)."""
-        self._resolve(SimpleNamespace(image=image, program=program))
-
     def _resolve(self, executor) -> list:
         """One reader per register, in map order; ConfigError for a source that does not exist."""
-        image, program = executor.image, executor.program
-        parameters = program.parameters()
-        slots: list[tuple[list, int]] = []
-        readers = []
-        for register in self.map.registers:
-            kind, target, name = register.kind, register.target, register.config.name
-            where = f"{self.where}: hmi.registers {name!r} source {register.config.source!r}"
-            if kind in ("input", "output", "trace"):
-                if kind == "input":
-                    values, index = image.inputs, image.input_index(target) if target in image.input_names else None
-                    known = image.input_names
-                elif kind == "output":
-                    values, index = image.outputs, image.output_index(target) if target in image.output_names else None
-                    known = image.output_names
-                else:
-                    values = program.trace
-                    index = program.trace_names.index(target) if target in program.trace_names else None
-                    known = program.trace_names
-                if index is None:
-                    raise ConfigError(f"{where}: expected one of {', '.join(known) or '(none)'}")
-                readers.append(("snapshot", len(slots)))
-                slots.append((values, index))
-            elif kind == "param":
-                if target not in parameters:
-                    raise ConfigError(f"{where}: {program.kind} has online parameters "
-                                      f"{', '.join(sorted(parameters)) or '(none)'}")
-                readers.append(("param", target))
-            elif kind == "status":
-                if target not in ("state", "fault", "cycle", "time"):
-                    raise ConfigError(f"{where}: expected status:state, status:fault, status:cycle or status:time")
-                readers.append(("status", target))
-            else:
-                histogram, _, field = target.partition(".")
-                if not ((target in STATS_COUNTERS and not field) or
-                        (histogram in STATS_HISTOGRAMS and field in STATS_FIELDS)):
-                    raise ConfigError(f"{where}: expected one of {', '.join(STATS_COUNTERS)} or HISTOGRAM.FIELD "
-                                      f"with HISTOGRAM in {', '.join(STATS_HISTOGRAMS)} and FIELD in "
-                                      f"{', '.join(STATS_FIELDS)}")
-                readers.append(("stats", (histogram, field) if field else (target, "")))
+        readers, slots = resolve(self.map, self.where, executor.image, executor.program)
         self._slots = tuple(slots)
         self._snapshot = [0.0] * len(slots)
         return readers

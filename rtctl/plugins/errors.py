@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import traceback
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +33,8 @@ def is_rtctl_file(filename: str) -> bool:
 
 def failure(plugin: Any, exc: BaseException, what: str = "while importing") -> PluginError:
     """One line naming the reference, then the user's own traceback (rtctl's, importlib's, Dask's frames left out)."""
+    import traceback   # only for a plugin that failed
+
     frames = [f for f in traceback.extract_tb(exc.__traceback__)
               if not is_rtctl_file(f.filename) and not f.filename.startswith(_LIBRARY_FILES)
               and not f.filename.startswith("<") and "/importlib/" not in f.filename]

@@ -12,6 +12,8 @@ import types
 import typing
 from typing import Any
 
+from rtctl.profile.fields import type_hints
+
 #: the field types a profile value converts to (rtctl.profile.loader), besides Literal, unions with None,
 #: tuples, dict[str, X] and nested dataclasses
 _SCALARS = (bool, int, float, str)
@@ -21,7 +23,7 @@ _SCALARS = (bool, int, float, str)
 def params_problem(params: type) -> str:
     """Why the loader cannot fill ``params`` from a profile ("" when it can)."""
     try:
-        hints = typing.get_type_hints(params)
+        hints = type_hints(params)
     except Exception as exc:  # an annotation naming something that is not imported
         return f"has an annotation that does not resolve ({type(exc).__name__}: {exc})"
     for field in dataclasses.fields(params):

@@ -16,6 +16,8 @@ A field with no default is required.
 from __future__ import annotations
 
 import dataclasses
+import functools
+import typing
 from typing import Any
 
 MISSING = dataclasses.MISSING
@@ -46,3 +48,12 @@ def _field(default: Any, **metadata: Any) -> Any:
     if default is MISSING:
         return dataclasses.field(metadata=metadata)
     return dataclasses.field(default=default, metadata=metadata)
+
+
+@functools.lru_cache(maxsize=256)
+def type_hints(tp: type) -> dict[str, Any]:
+    """``typing.get_type_hints(tp)``, evaluated once per type (each call compiles every annotation string again).
+
+    Read only: one dict is shared by every caller for ``tp``.
+    """
+    return typing.get_type_hints(tp)

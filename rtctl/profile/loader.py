@@ -9,7 +9,6 @@ what was expected and what was found.
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import math
 import os
 import sys
@@ -22,6 +21,7 @@ from typing import Any, Literal
 from rtctl import plugins
 from rtctl.errors import ConfigError, FieldError
 from rtctl.profile.checks import check_plant_names, check_profile
+from rtctl.profile.fields import type_hints
 from rtctl.profile.yaml_source import dotted, read_yaml
 from rtctl.profile.schema import ControllerConfig, PlantConfig, Profile
 from rtctl.units import parse_quantity
@@ -56,7 +56,7 @@ def find_profile(name_or_path: str) -> Path:
         if path.is_file():
             return path
     known = sorted({p.stem for p in list_profiles()})
-    hint = difflib.get_close_matches(name_or_path, known, n=1)
+    hint = _close_matches(name_or_path, known)
     raise ConfigError(f"no profile {name_or_path!r} in {', '.join(str(d) for d in profile_dirs() if d.is_dir())}"
                       + (f"; did you mean {hint[0]!r}?" if hint else f"; known: {', '.join(known)}"))
 
@@ -118,7 +118,7 @@ def convert_field(params_type: type, name: str, text: str, where: str) -> Any:
     ``where`` starts the error line, e.g. ``"io URL ?baud="``.
     """
     field = next(f for f in dataclasses.fields(params_type) if f.name == name)
-    field_type = typing.get_type_hints(params_type)[name]
+    field_type = type_hints(params_type)[name]
     value: Any = text
     options = [a for a in typing.get_args(field_type) if a is not type(None)] or [field_type]
     if options[0] is int:
@@ -152,6 +152,13 @@ def _merge(base: Any, override: Any) -> Any:
             merged[key] = _merge(base[key], value) if key in base else value
         return merged
     return override
+
+
+def _close_matches(word: str, choices: list[str]) -> list[str]:
+    """The "did you mean" of an error: ``difflib.get_close_matches(word, choices, n=1)`` (difflib only then)."""
+    import difflib
+
+    return difflib.get_close_matches(word, choices, n=1)
 
 
 def _short_repr(value: Any, limit: int = 80) -> str:
@@ -275,10 +282,10 @@ class _Converter:
         if not isinstance(value, dict):
             raise self.error(keypath, f"a mapping of {tp.__name__} settings", value)
         fields = {f.name: f for f in dataclasses.fields(tp) if f.init}
-        hints = typing.get_type_hints(tp)
+        hints = type_hints(tp)
         for key in value:
             if key not in fields or (tp is Profile and key == "path"):
-                hint = difflib.get_close_matches(str(key), list(fields), n=1)
+                hint = _close_matches(str(key), list(fields))
                 raise self.error(keypath + (key,), "a known key" + (f" (did you mean {hint[0]!r}?)" if hint else
                                  f" ({', '.join(fields)})"), f"<unknown key {key!r}>")
         unit = value.get("unit") if isinstance(value.get("unit"), str) else inherited_unit

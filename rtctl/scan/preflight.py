@@ -84,10 +84,10 @@ def preflight(profile: Profile, controller: str | None = None, url: str | None =
                 raise ConfigError(f"{profile.path}: controllers.{name}: {exc}") from None
     transport = build_transport(profile, url, **(sim_options or {})) if transport else None
     if hmi and profile.hmi is not None:
-        from rtctl.hmi.server import HmiServer
+        from rtctl.hmi import sources
 
         for name, built in programs.items():  # each controller gets the registers served for it
-            HmiServer(profile.hmi, where=profile.path, controller=name).check_sources(image, built)
+            sources.check(profile.hmi, profile.path, name, image, built)
     if profile.retain is not None:
         from rtctl.retain.store import applies, retained_kinds
 

@@ -7,7 +7,6 @@ as a warning and the runtime goes on, as OpenPLC and ros2_control do.
 from __future__ import annotations
 
 import ctypes
-import ctypes.util
 import gc
 import os
 from collections.abc import Callable
@@ -70,6 +69,8 @@ def restore(config: Realtime) -> None:
 
 
 def _libc():
+    import ctypes.util   # subprocess, tempfile, shutil: only a run that locks memory looks for libc
+
     name = ctypes.util.find_library("c")
     return ctypes.CDLL(name, use_errno=True) if name else None
 

@@ -9,7 +9,6 @@ time before the first real cycle.
 
 from __future__ import annotations
 
-import statistics
 import time
 from collections.abc import Sequence
 
@@ -139,6 +138,8 @@ def check_feasible(profile: Profile, transport: Transport, controller: str | Non
         costs.append((time.perf_counter_ns() - t0) * 1e-9)
         if fault is not None:
             break
+    import statistics   # its fractions and decimal: not for a --fast run, which skips this check
+
     compute = statistics.median(costs)
     if compute + exchange >= period:
         raise InfeasibleError(

@@ -24,7 +24,6 @@ change with the link settings.
 from __future__ import annotations
 
 import random
-import statistics
 import time
 from collections import deque
 from collections.abc import Sequence
@@ -219,6 +218,8 @@ class SimTransport(Transport):
             probe._read(k * period, raw_in)
             probe._write(k * period, raw_out)
             costs.append(time.perf_counter() - t0)
+        import statistics   # its fractions and decimal: only the real-time feasibility check asks for this
+
         return statistics.median(costs)
 
     def state(self) -> dict[str, float]:
