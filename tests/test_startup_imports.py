@@ -9,9 +9,9 @@ server itself, the housekeeping hand-off (multiprocessing, sockets, shared
 memory), the retain store (quanser-rip has no ``retain``), the feasibility
 check's ``statistics``, the libc lookup of ``mlockall`` (``ctypes.util``,
 ``subprocess``), the block library beyond the blocks the controller uses,
-and the modules of the error paths only (``traceback``, ``difflib``).  The
-command runs in a fresh interpreter (this test process has imported
-everything).  What the preflight does need of the HMI (the configuration and
+the log file's modules (no ``--log``), and the modules of the error paths
+only (``traceback``, ``difflib``).  The command runs in a fresh interpreter
+(this test process has imported everything).  What the preflight does need of the HMI (the configuration and
 its sources checked) it still does: a bad ``hmi.allow`` entry or register
 source is still refused with ``--fast``.
 """
@@ -27,11 +27,13 @@ import yaml
 from rtctl.profile.loader import find_profile
 
 UNUSED = ("rtctl.hmi.endpoint", "asyncio", "pymodbus.server", "starlette", "uvicorn", "rtctl.web", "scipy")
-#: what a --fast run without --log, --web or a retain section does not use either (tests the start-up's cost)
+#: what a --fast run without --log, --web or a retain section does not use either (the start-up's cost); not
+#: ``socket``: reading the entry points afresh (importlib.metadata, email) imports it when their cache is stale
 NOT_FOR_FAST = ("rtctl.hmi.server", "rtctl.scan.handoff", "rtctl.scan.child_process", "rtctl.scan.rings",
-                "rtctl.housekeeping", "multiprocessing", "socket", "mmap", "logging", "rtctl.retain", "hashlib",
+                "rtctl.housekeeping", "multiprocessing", "mmap", "logging", "rtctl.retain", "hashlib",
                 "statistics", "ctypes.util", "subprocess", "traceback", "difflib", "rtctl.blocks.pid190",
-                "rtctl.blocks.timers", "rtctl.blocks.counters", "rtctl.transports.modbus")
+                "rtctl.blocks.timers", "rtctl.blocks.counters", "rtctl.transports.modbus", "rtctl.log.fileformat",
+                "rtctl.log.events")
 
 RUN = """
 import json, sys

@@ -29,7 +29,6 @@ from rtctl.plant import require
 from rtctl.profile.loader import load_profile, merge_overrides, read_override
 from rtctl.scan.lifecycle import State
 from rtctl.commands.arguments import check_writable, seconds
-from rtctl.log.fileformat import format_of
 from rtctl.scan.preflight import preflight
 from rtctl.scan.runtime import build_executor, check_feasible
 from rtctl.scan.stats import format_summary
@@ -79,6 +78,8 @@ def main(args: argparse.Namespace) -> int:
     if args.fast and args.duration is None:
         raise ConfigError("--fast needs --duration (the simulated clock would run forever)")
     if args.log:
+        from rtctl.log.fileformat import format_of   # the log's modules: only for a run that records one
+
         format_of(args.log)
         check_writable("--log", args.log)
     if args.stats_json:
