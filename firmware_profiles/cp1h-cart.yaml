@@ -176,12 +176,15 @@ controllers:
       travel_limit: 240 mm          # fault 10 mm before the end stops (±250 mm)
       # rtctl design --profile cp1h-cart, "two-loop design": LQR on [x, dx, theta, dtheta] for the cart
       # acceleration, Q = diag(30, 30, 1, 0.01), R = 1, integrated once into a PI on theta + a PI on x
-      angle:                        # Kp = 4.932 m/s/rad, Ti = 0.1303 s -> P = 129, Tik = 13
-        proportional_gain: 7.746
+      # each block's MV reaches 2 x 2 m/s at full deviation, the sum rung limits the total to 2 m/s (docs/plc-flow.md,
+      # "Push recovery"): two blocks pulling apart near the rail no longer pin each other at 0 m/s
+      block_span: 2
+      angle:                        # Kp = 4.932 m/s/rad, Ti = 0.1303 s -> P = 258, Tik = 13
+        proportional_gain: 3.873
         integral_time: 130 ms
         operation: forward
-      cart:                         # Kp = 7.829 m/s/m, Ti = 1.429 s -> P = 1022, Tik = 143
-        proportional_gain: 0.9787
+      cart:                         # Kp = 7.829 m/s/m, Ti = 1.429 s -> P = 2044, Tik = 143
+        proportional_gain: 0.48935
         integral_time: 1.43 s
         operation: forward
       swing:                        # energy rungs (docs/plc-flow.md): chosen on the nominal rod and lengths 0.8-1.2

@@ -36,7 +36,7 @@ def test_an_operator_reads_the_region_and_writes_a_pid190_block():
         assert client.connect()
         try:
             wait_for(lambda: client.read_input_registers(2, count=2).registers != [0, 0], what="cycles")
-            assert client.read_holding_registers(101, count=3).registers == [129, 13, 0]
+            assert client.read_holding_registers(101, count=3).registers == [258, 13, 0]
             assert client.read_input_registers(4, count=1).registers[0] in (0, 1)  # region
             bad = client.write_registers(111, [1022, 9000, 0])  # Tik 9000: PID(190) refuses
             assert bad.isError() and bad.exception_code == 3

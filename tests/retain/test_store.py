@@ -269,4 +269,4 @@ def test_cp1h_cart_pid190_words_are_checked_as_the_instruction_checks_them():
     fresh = build_program(profile)
     RetainStore(profile, "plc-flow", fresh, say=lines.append).restore(fresh)
     assert "is refused by hmi register angle_Tik: PID(190) integral constant Tik, 1..8191 or 9999" in lines[0], lines
-    assert fresh.parameters()["angle.proportional_band"] == 129.0     # the profile's word, nothing half-restored
+    assert fresh.parameters()["angle.proportional_band"] == 258.0     # the profile's word, nothing half-restored

@@ -294,8 +294,8 @@ def _format_two_loop(d: dict[str, Any]) -> list[str]:
              f"  V = K1 int x + K2 x + K3 int theta + K4 theta: angle PI Kp = {d['angle']['Kp']:.4g} m/s/rad, "
              f"Ti = {d['angle']['Ti']:.4g} s; cart PI Kp = {d['cart']['Kp']:.4g} 1/s, Ti = {d['cart']['Ti']:.4g} s"]
     if "speed_per_mv_count" in d:
-        lines.append(f"  chain: {d['speed_per_mv_count'] * 1e6:.4g} um/s per MV count (16-bit PID(190), "
-                     "50 % offset, summed MVs)")
+        lines.append(f"  chain: {d['speed_per_mv_count'] * 1e6:.4g} um/s per MV count of a block (16-bit PID(190), "
+                     f"50 % offset, block_span {d['block_span']:g}, summed MVs)")
         for loop in ("angle", "cart"):
             e = d[loop]
             words = e.get("words")

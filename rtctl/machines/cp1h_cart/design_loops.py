@@ -74,7 +74,7 @@ def two_loop_design(profile: Profile, Q=TWO_LOOP_Q, R: float = TWO_LOOP_R) -> di
     if config is None or config.kind != "plc-flow":
         return out
     p = config.params
-    speed_per_count = p.frequency_max / ((1 << p.bits) - 1) * 2.0 * p.travel_per_pulse
+    speed_per_count = p.frequency_max / ((1 << p.bits) - 1) * 2.0 * p.travel_per_pulse * p.block_span
     for loop, pv_range in (("angle", p.angle_pv_range), ("cart", p.cart_pv_range)):
         scale = pv_scale(*pv_range, p.bits, loop)
         counts = out[loop]["Kp"] / (scale.slope * speed_per_count)
@@ -90,6 +90,7 @@ def two_loop_design(profile: Profile, Q=TWO_LOOP_Q, R: float = TWO_LOOP_R) -> di
         mine = getattr(p, loop)
         entry["profile"] = {"Kp_counts": mine.proportional_gain, "Ti": mine.integral_time}
     out["speed_per_mv_count"] = speed_per_count
+    out["block_span"] = p.block_span
     out["discrete"] = _two_loop_discrete(profile, K, p.sampling_period)
     return out
 

@@ -12,10 +12,16 @@ instructions a CP1H runs:
   of the inverted region while a weak PD keeps the cart near the centre.
 * **Inverted region: two PID(190) blocks, summed** — one on the angle
   (SV 0°), one on the cart position (SV 0 mm), each with "MV 50 % at zero
-  deviation", added by an arithmetic rung ``MV = MV_angle + MV_cart - 50 %``
-  and limited to the MV range.  With the drive as a velocity source, a PI on
-  θ plus a PI on x summed in the speed command is exactly an LQR state
-  feedback on [x, ẋ, θ, θ̇] for the cart *acceleration*, integrated once
+  deviation", added by an arithmetic rung
+  ``MV = 50 % + span·(MV_angle - 50 %) + span·(MV_cart - 50 %)`` and limited to
+  the MV range.  ``block_span`` (span) is each block's speed at full MV
+  deviation in units of ``frequency_max``: with 2, a block alone may ask for
+  twice the drive's speed, so the cart block pulling outward near the rail no
+  longer cancels the angle block's demand toward the centre (both pinned at
+  their limits, the sum 0 m/s); the sum rung's limit is the drive's.  With
+  the drive as a velocity source, a PI on θ plus a PI on x summed in the
+  speed command is exactly an LQR state feedback on [x, ẋ, θ, θ̇] for the
+  cart *acceleration*, integrated once
   (``rtctl design --profile cp1h-cart`` computes the gains and prints the
   PID(190) words).
 
@@ -35,8 +41,8 @@ One scan, rung by rung:
 3. pendulum region: swing-up rungs -> speed register V;
    inverted region: cart PID(190) on the x PV word, angle PID(190) on the θ
    PV word (bumpless on the OFF->ON edge: it starts at the MV that keeps the
-   speed the swing-up rungs last commanded), sum rung, V = (MV - 50 %)·speed
-   per count;
+   speed the swing-up rungs last commanded), sum rung (``block_span`` times
+   each block's deviation, limited), V = (MV - 50 %)·speed per count;
 4. pulse output: f = |V| / travel per pulse, limited to ``frequency_max``
    and the CP1H output's limit; direction from the sign of V.
 
@@ -129,6 +135,9 @@ class Params:
     sampling_period: float = quantity("s", 0.01, minimum=0.01, maximum=99.99, doc="PID(190) sampling period")
     frequency_max: float = quantity("Hz", minimum=0.0, exclusive_minimum=True,
                                     doc="pulse frequency at full MV deviation, and the largest sent")
+    block_span: float = number(1.0, minimum=1.0,
+                               doc="speed at each PID(190) block's full MV deviation, in units of frequency_max "
+                                   "(the sum rung limits their sum to frequency_max)")
     angle: LoopPid = option(doc="angle PID(190), SV 0° (upright)")
     cart: LoopPid = option(doc="cart-position PID(190), SV 0 m (centre)")
     swing: Swing = option(Swing())
@@ -191,8 +200,11 @@ class PlcSwingBalance(BlockSet, Program):
                               f"output {params.pulse_output} limit of {limit:g} Hz")
         self.frequency_max = params.frequency_max
         self.per_pulse = params.travel_per_pulse
-        #: m/s per MV count off 50 %
+        #: m/s per MV count off 50 % of the sum rung's MV (the pulse output's)
         self.speed_per_count = params.frequency_max / self.centre * params.travel_per_pulse
+        #: sum-rung MV counts per MV count of a block (block_span: a block alone may ask for more than
+        #: frequency_max, so two blocks pulling apart do not pin each other; the sum rung limits the total)
+        self.block_span = params.block_span
         self.speed_max = params.frequency_max * params.travel_per_pulse
         s = params.swing
         self.pump = EnergyPump(params.pendulum_frequency ** 2, s.gain, s.accel_limit, self.speed_max,
@@ -280,9 +292,10 @@ class PlcSwingBalance(BlockSet, Program):
                 pump.update(position, dt)  # the speed the swing-up would command now
             cart_mv = cart_pid.execute(True, self.cart_pv.update(position), dt)
             if not angle_pid.active:
-                angle_pid.track(self.centre + pump.speed / self.speed_per_count - (cart_mv - self.centre))
+                angle_pid.track(self.centre + pump.speed / (self.block_span * self.speed_per_count)
+                                - (cart_mv - self.centre))
             angle_mv = angle_pid.execute(True, self.angle_pv.update(angle), dt)
-            mv = self.mv_range.update(angle_mv + cart_mv - self.centre)
+            mv = self.mv_range.update(self.centre + self.block_span * (angle_mv + cart_mv - 2.0 * self.centre))
             speed = (mv - self.centre) * self.speed_per_count
         self.region = region
         self.angle = angle

@@ -28,8 +28,8 @@ def test_it_is_the_default_and_its_words_come_from_the_design(profile):
     program = build_program(profile, None)
     assert isinstance(program, plc_cart.PlcSwingBalance) and profile.controller == "plc-flow"
     angle, cart = (pid.words for pid in program.pids)
-    assert (angle.proportional_band, angle.integral_constant, angle.derivative_constant) == (129, 13, 0)
-    assert (cart.proportional_band, cart.integral_constant) == (1022, 143)
+    assert (angle.proportional_band, angle.integral_constant, angle.derivative_constant) == (258, 13, 0)
+    assert (cart.proportional_band, cart.integral_constant) == (2044, 143)
     assert angle.bits == 16 and angle.zero_deviation_mv == "50%" and angle.set_value == 32768
 
 
@@ -45,7 +45,9 @@ def test_swings_up_from_hanging_catches_and_balances_inside_the_travel(profile, 
 
 
 def test_a_fall_hands_over_to_the_swing_up_and_it_is_caught_again(profile):
-    result = simulate(profile, duration=12.0, initial={"pendulum_angle": 0.0, "pendulum_rate": 3.0})
+    # 40 deg and 6 rad/s outward: out of the inverted region in a few scans (a 3 rad/s push from upright is
+    # recovered since the sum rung's block_span; the push table)
+    result = simulate(profile, duration=12.0, initial={"pendulum_angle": 0.7, "pendulum_rate": 6.0})
     region = result.trace["region"]
     assert result.fault is None and np.any(region == PENDULUM) and region[-1] == INVERTED
 
@@ -64,6 +66,40 @@ def test_pulse_direction_follows_the_lean(profile):
     assert image.outputs[image.output_index("pulse_frequency")] > 0.0
 
 
+def _two_scans(profile, position, degrees):
+    """The flow entered at the rod upright with the cart at ``position`` (m), then the rod at ``degrees``: speed, m/s."""
+    program = build_program(profile, None)
+    image = new_image(profile)
+    program.bind(image)
+    program.start(0.0)
+    image.inputs[image.input_index("cart_position")] = position
+    i = image.input_index("pendulum_angle")
+    for k, angle in enumerate((0.0, degrees)):
+        image.raw_inputs[i] = math.floor((math.radians(angle) + math.pi) / (2 * math.pi) * 4095 + 0.5)
+        assert program.scan(0.01 * k, 0.01, image) is None
+    assert program.region == INVERTED
+    return program.speed, image.outputs[image.output_index("pulse_frequency")]
+
+
+def test_two_blocks_pulling_apart_do_not_pin_each_other_and_the_sum_rung_limits_the_total(profile):
+    """Sum rung with block_span 2: each PID(190) block's MV spans 2 x 2 m/s, their sum is limited to 2 m/s.
+
+    Cart 150 mm out (the cart block asks for +1.17 m/s), rod then 30 deg toward the centre: the angle block
+    asks for 2.6 m/s more toward the centre.  With both blocks on +-2 m/s (block_span 1) the angle block sat
+    at 0 % (-2 m/s) and the sum sent -0.83 m/s; now it gets its way up to the drive's limit.
+    """
+    speed, frequency = _two_scans(profile, 0.15, -30.0)
+    assert speed == pytest.approx(-2.0) and frequency == 50_000.0  # the sum rung's limit, frequency_max
+    speed, _ = _two_scans(profile, 0.15, -5.0)  # inside both blocks' range: the same sum as before
+    angle_kp, cart_kp = (pid.gains[0] * profile.controllers["plc-flow"].params.block_span for pid in
+                         build_program(profile, None).pids)
+    per_count = 50_000 * 40e-6 / 32767.5
+    counts_per_rad = 65535 / (2 * math.pi)
+    word = math.floor((math.radians(-5.0) + math.pi) / (2 * math.pi) * 4095 + 0.5) / 4095 * 2 * math.pi - math.pi
+    step = round(word * counts_per_rad) - round(0.0)  # PV counts moved by the second scan
+    assert speed == pytest.approx(angle_kp * step * per_count * (1 + 0.01 / 0.13), abs=0.02)
+
+
 def test_a_frozen_angle_word_while_the_speed_changes_is_a_fault_like_the_seed_flows(profile):
     """Rung 1 is the seed flow's (plc_inputs.InputRung): a leaning word that never moves while the angle
     PID(190)'s integral ramps the pulse frequency is a frozen sensor; pulses stop at once."""
@@ -80,7 +116,7 @@ def test_a_frozen_angle_word_while_the_speed_changes_is_a_fault_like_the_seed_fl
 
 def test_online_words_and_the_drive_check(profile):
     program = build_program(profile, None)
-    assert program.parameters()["cart.proportional_band"] == 1022.0
+    assert program.parameters()["cart.proportional_band"] == 2044.0
     program.set_parameter("angle.proportional_band", 140)
     assert program.pids[0].words.proportional_band == 140
     with pytest.raises(ConfigError, match="no online parameter"):
