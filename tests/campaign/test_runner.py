@@ -11,6 +11,7 @@ from rtctl.campaign.trials import expand
 from rtctl.log.verdict import BalanceVerdict
 from rtctl.profile.schema import BalanceWatch
 from rtctl.scan.runtime import build_program
+from tests.machines.cp1h_cart.old_sum_rung import profile_file as old_sum_rung_profile
 
 from .conftest import TIMING
 
@@ -74,10 +75,14 @@ def test_a_swing_up_trial_is_judged_from_its_catch(tmp_path):
     assert math.isnan(row["caught_time"]) and not row["balanced"] and row["fell_time"] > 0.9
 
 
-def _pushed(tmp_path, rate: float, duration: float):
-    """A cp1h-cart trial balanced at rest, then started at ``rate`` rad/s: (its row, its recorded run)."""
+def _pushed(tmp_path, rate: float, duration: float, old_sum_rung: bool = False):
+    """A cp1h-cart trial balanced at rest, then started at ``rate`` rad/s: (its row, its recorded run).
+
+    ``old_sum_rung``: plc-flow's sum rung before block_span (each block on the drive's ±2 m/s; 3 rad/s fell).
+    """
     spec = tmp_path / "push.yaml"
-    spec.write_text(f"name: push\nprofile: cp1h-cart\ncontrollers: [default]\nduration: {duration:g} s\ntrials: 1\n"
+    profile = old_sum_rung_profile(tmp_path) if old_sum_rung else "cp1h-cart"
+    spec.write_text(f"name: push\nprofile: {profile}\ncontrollers: [default]\nduration: {duration:g} s\ntrials: 1\n"
                     f"seed: 0\nparameters:\n  initial.pendulum_angle: {{value: 0 deg}}\n"
                     f"  initial.pendulum_rate: {{value: {rate:g}}}\n")
     trial = expand(load_campaign(str(spec)))[0]
@@ -93,8 +98,9 @@ def _verdict_of(result):
 
 
 def test_a_fall_and_a_catch_again_are_the_verdicts_on_the_true_angle(tmp_path):
-    """3 rad/s: the rod goes once round and is caught again; the row counts the fall and both catches."""
-    row, result = _pushed(tmp_path, 3.0, 4.0)
+    """3 rad/s, the old sum rung: the rod goes once round and is caught again; the row counts the fall and both
+    catches."""
+    row, result = _pushed(tmp_path, 3.0, 4.0, old_sum_rung=True)
     verdict = _verdict_of(result)
     assert verdict["outcome"] == "balanced" and verdict["falls"] == 1
     assert row["falls"] == 1 and not row["balanced"] and row["caught_time"] == 0.0

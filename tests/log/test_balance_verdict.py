@@ -25,6 +25,7 @@ from rtctl.profile.schema import BalanceWatch
 from rtctl.scan.lifecycle import CycleStatus
 from rtctl.scan.session import simulate
 from tests.conftest import REPO
+from tests.machines.cp1h_cart.old_sum_rung import YAML as old_sum_rung_yaml
 
 WATCH = BalanceWatch(angle="a", upright=0.0, region=math.radians(30), position="x")
 
@@ -75,17 +76,19 @@ def _rod(factor: float) -> str:
             f"{0.125 * factor!r}\n    pendulum_inertia: {8.125e-4 * factor ** 2!r}\n")
 
 
-def _pushed(rate: float) -> str:
-    return f"plant:\n  initial:\n    pendulum_angle: 0 deg\n    pendulum_rate: {rate}\n"
+def _pushed(rate: float, old_sum_rung: bool = False) -> str:
+    """Balanced at rest, then ``rate`` rad/s; ``old_sum_rung``: plc-flow's sum rung before block_span (it fell)."""
+    return (f"plant:\n  initial:\n    pendulum_angle: 0 deg\n    pendulum_rate: {rate}\n"
+            + (old_sum_rung_yaml if old_sum_rung else ""))
 
 
 #: case -> (override, duration s, controller, what the verdict must say)
 CASES = {
     "caught and held": ("{}\n", 5.0, "plc-flow", {"outcome": "balanced", "falls": 0}),
     "never caught": ("{}\n", 1.5, "plc-flow", {"outcome": "never balanced", "falls": 0, "last_catch_s": None}),
-    "fell and caught again": (_pushed(3.0), 4.0, "plc-flow", {"outcome": "balanced", "falls": 1,
+    "fell and caught again": (_pushed(3.0, old_sum_rung=True), 4.0, "plc-flow", {"outcome": "balanced", "falls": 1,
                                                                "first_catch_s": 0.0}),
-    "fell, not caught again": (_pushed(3.0), 1.3, "plc-flow", {"outcome": "fell", "falls": 1}),
+    "fell, not caught again": (_pushed(3.0, old_sum_rung=True), 1.3, "plc-flow", {"outcome": "fell", "falls": 1}),
     "fault in the region": (_rod(1.6), 5.0, "plc-flow", {"outcome": "fault", "falls": 0}),
     "fault that is the fall": (_pushed(7.0), 3.0, "lqr-reference", {"outcome": "fell", "falls": 1}),
 }
@@ -124,7 +127,7 @@ def test_the_verdict_of_a_run_is_the_verdict_of_its_log_and_of_its_recorded_run(
 
 
 def test_the_fall_and_catch_again_is_told_with_its_times(tmp_path):
-    (tmp_path / "o.yaml").write_text(_pushed(3.0))
+    (tmp_path / "o.yaml").write_text(_pushed(3.0, old_sum_rung=True))
     done = _rtctl("run", "--profile", "cp1h-cart", "--fast", "--no-status", "--duration", "4",
                   "--override", str(tmp_path / "o.yaml"))
     assert ("verdict: fell at 1.01 s after balancing 1.01 s, caught again at 1.53 s, balanced for 2.47 s from "

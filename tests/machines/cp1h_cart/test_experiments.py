@@ -94,13 +94,13 @@ def test_a_travel_fault_is_named_by_its_cause_from_the_fault_scan(profile):
 
 def test_push_table_tells_the_fall_and_the_catch_again_and_the_guard_stop(profile):
     from rtctl.machines.cp1h_cart import cart_outcomes
+    from tests.machines.cp1h_cart import old_sum_rung
 
     pushes = cart_outcomes.push(profile, None, SimOptions(duration=3.0)).data["pushes"]
     assert pushes["3"]["recovered"] and not pushes["3"]["falls"] and pushes["3"]["cause"] is None  # block_span 2
     assert pushes["4"]["cause"].startswith("guard stop at ") and not pushes["4"]["recovered"]
     # the sum rung as it was (each block's MV on the drive's +-2 m/s alone, the same gains): 3 rad/s fell there
-    old = load_profile("cp1h-cart", {"controllers": {"plc-flow": {"params": {
-        "block_span": 1, "angle": {"proportional_gain": 7.746}, "cart": {"proportional_gain": 0.9787}}}}})
+    old = load_profile("cp1h-cart", {"controllers": {"plc-flow": {"params": old_sum_rung.PARAMS}}})
     pushes = cart_outcomes.push(old, None, SimOptions(duration=3.0)).data["pushes"]
     assert pushes["3"]["falls"] == 1 and pushes["3"]["cause"].startswith("fell at 1.01 s at the rail (")
     assert "caught again at 1.53 s (1 fall)" in pushes["3"]["cause"]
