@@ -116,10 +116,12 @@ def test_a_worker_holds_no_finished_trials_run(small_spec):
     from rtctl.campaign.runner import run_trial
     from rtctl.scan.executor import Executor
 
+    # executors other tests of this session left alive are not this worker's: count only the trials' own
+    before = {id(o) for o in gc.get_objects() if isinstance(o, Executor)}
     gc.disable()        # the collector's own schedule aside: what is left is what a long campaign accumulates
     try:
         rows = [run_trial(t) for t in expand(load_campaign(str(small_spec)))[:3]]
-        alive = sum(isinstance(o, Executor) for o in gc.get_objects())
+        alive = sum(isinstance(o, Executor) and id(o) not in before for o in gc.get_objects())
     finally:
         gc.enable()
     assert [r["status"] for r in rows] == ["ok"] * 3 and alive == 0
