@@ -155,7 +155,7 @@ class Engine:
                   key: Callable[[Any], str] | None = None) -> Iterator[tuple[int, bool, Any]]:
         """Run ``function(item)`` for each item; yield ``(index, ok, result or exception)`` as each finishes.
 
-        ``items`` is read as it is needed: one item per worker process here, at
+        ``items`` is read as it is needed: two items per worker process here (one running, one queued), at
         most :data:`IN_FLIGHT` items per worker thread on a cluster, so a long
         (lazy) stream is never held whole and its first results come back at
         once.  ``key(item)`` names an item's task on the cluster (unique per

@@ -1,4 +1,4 @@
-"""Worker processes on this machine for the campaign engine: one item at a time per worker, over its own pipe.
+"""Worker processes on this machine for the campaign engine: items handed one by one, over each worker's pipe.
 
 What ``--workers N`` runs on (and ``rtctl tune``, ``rtctl sim``'s experiments)
 when no ``--scheduler`` is given.  The workers are forked from a
@@ -8,11 +8,15 @@ replaced as fast; the fork server is started by :meth:`ProcessPool.start`,
 which returns at once, so its imports overlap the caller's own work (loading
 and expanding the spec).  The workers themselves are forked at the first item.
 
-Each worker holds one item at a time: the next item is handed to it when its
-result comes back, so the trials spread evenly whatever their length, and a
-worker that dies (killed, out of memory, a crash in C code) had exactly one
-item, which is handed to a fresh worker; an item that was on a worker that
-died more than :data:`ALLOWED_FAILURES` times comes back as failed with a
+Each worker holds :data:`DEPTH` items at a time: the one it runs and the next,
+queued on its pipe, so it starts that one as soon as it has sent a result,
+without waiting for this process (busy writing results, or not scheduled at
+once on a machine whose every core runs a worker); a further item is handed to
+it as each result comes back, so the trials spread evenly whatever their
+length.  A worker that dies (killed, out of memory, a crash in C code) was
+running one item, the first it held; its items are handed to a fresh worker,
+and an item that was running on a worker that died more than
+:data:`ALLOWED_FAILURES` times comes back as failed with a
 :class:`KilledWorker` (Dask's rule, its ``allowed-failures`` default).
 Workers ignore SIGINT: Ctrl-C at a terminal reaches the whole process group,
 and the process that owns the pool stops it (:meth:`ProcessPool.close`).  As
@@ -35,6 +39,9 @@ from typing import Any
 PRELOAD = ["rtctl.campaign.runner"]
 #: deaths of a worker an item may be on before it comes back failed (as Dask's ``allowed-failures``)
 ALLOWED_FAILURES = 3
+#: items a worker holds at a time: the one it runs and the next, queued on its pipe, so that it never waits for this
+#: process between two items
+DEPTH = 2
 #: s a worker has to exit after it is told to, before it is terminated
 EXIT_GRACE = 5.0
 
@@ -145,50 +152,62 @@ class ProcessPool:
         stream = enumerate(items)
         retry: deque[tuple[int, Any]] = deque()
         deaths: dict[int, int] = {}
-        busy: dict[int, tuple[int, Any]] = {}        # slot -> (index, item) on its worker
+        held: dict[int, deque[tuple[int, Any]]] = {slot: deque() for slot in range(self.workers)}  # running first
 
-        def hand(slot: int) -> None:
-            entry = retry.popleft() if retry else next(stream, None)
-            if entry is None:
-                return
-            message = ("run", (function, entry[1]))
-            try:
-                self.worker(slot).conn.send(message)
-            except OSError:                        # it died since it was last seen alive: a fresh one
-                self.slots[slot].stop(graceful=False)
-                self.slots[slot] = None
-                self.worker(slot).conn.send(message)
-            busy[slot] = entry
+        def fill(slot: int) -> None:
+            """Hand ``slot`` items until it holds :data:`DEPTH` (or there are none left)."""
+            queue = held[slot]
+            while len(queue) < DEPTH:
+                if queue and not self.slots[slot].process.is_alive():
+                    return                         # it died holding items: its sentinel hands them on
+                entry = retry.popleft() if retry else next(stream, None)
+                if entry is None:
+                    return
+                message = ("run", (function, entry[1]))
+                try:
+                    self.worker(slot).conn.send(message)
+                except OSError:                    # it died since it was last seen alive
+                    if queue:                      # as above
+                        retry.appendleft(entry)
+                        return
+                    self.slots[slot].stop(graceful=False)
+                    self.slots[slot] = None
+                    self.worker(slot).conn.send(message)
+                queue.append(entry)
 
         try:
             for slot in range(self.workers):
-                hand(slot)
-            while busy:
+                fill(slot)
+            while any(held.values()):
                 waiting = {}
-                for slot in busy:
-                    worker = self.slots[slot]
-                    waiting[worker.conn] = waiting[worker.process.sentinel] = slot
+                for slot, queue in held.items():
+                    if queue:
+                        worker = self.slots[slot]
+                        waiting[worker.conn] = waiting[worker.process.sentinel] = slot
                 seen = set()
                 for ready in wait(list(waiting)):
                     slot = waiting[ready]
                     if slot in seen:                # both its pipe and its sentinel were ready
                         continue
                     seen.add(slot)
-                    index, item = busy.pop(slot)
+                    index, item = held[slot].popleft()
                     reply = receive(self.slots[slot].conn)
-                    if reply is None:                   # the worker died with this item
+                    if reply is None:                   # the worker died running this item
+                        retry.extendleft(reversed(held[slot]))     # the ones queued behind it never started
+                        held[slot].clear()
                         deaths[index] = deaths.get(index, 0) + 1
                         if deaths[index] <= ALLOWED_FAILURES:
                             retry.appendleft((index, item))
-                            hand(slot)
+                            fill(slot)
                             continue
                         reply = (False, KilledWorker(f"item {index}: its worker died {deaths[index]} times"))
-                    hand(slot)
+                    fill(slot)
                     yield index, *reply
         finally:
-            for slot in busy:                        # abandoned items: their workers go, fresh ones come
-                self.slots[slot].stop(graceful=False)
-                self.slots[slot] = None
+            for slot, queue in held.items():         # abandoned items: their workers go, fresh ones come
+                if queue:
+                    self.slots[slot].stop(graceful=False)
+                    self.slots[slot] = None
 
     def close(self) -> None:
         """Stop every worker (they finish nothing: an item still running is abandoned)."""

@@ -146,6 +146,28 @@ def test_an_item_that_kills_every_worker_comes_back_failed_and_the_others_run(po
     assert len(after) == 2 and after != before                  # the killed worker was replaced
 
 
+def mark_started(item: tuple[str, int]) -> int:
+    """Leave a file named after the item in the folder ``item[0]``, then return the item's number."""
+    folder, number = item
+    open(os.path.join(folder, str(number)), "w").close()
+    return number
+
+
+def test_workers_run_on_while_the_caller_is_busy_with_a_result(pool_engine, tmp_path):
+    """Each worker holds its next item: while the caller still handles the first result (writing results, say),
+    both workers go on to further items, without waiting for the caller to ask for more."""
+    import time
+
+    stream = pool_engine.completed(mark_started, [(str(tmp_path), i) for i in range(8)])
+    next(stream)                                     # and hold on to it: the caller is busy
+    deadline = time.monotonic() + 30.0
+    while len(os.listdir(tmp_path)) < 5 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    started = len(os.listdir(tmp_path))
+    stream.close()
+    assert started >= 5      # before: 3 (the first two and the one handed back with the first result)
+
+
 def test_items_left_behind_by_an_abandoned_stream_do_not_reach_the_next_one(pool_engine):
     import time
 
