@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 from rtctl.campaign import metrics
 from rtctl.campaign.engine import Engine, reason
-from rtctl.campaign.results import ResultsWriter, finished_ids, schema
+from rtctl.campaign.results import ResultsWriter, finished_ids, row_columns
 from rtctl.campaign.runner import run_trial
 from rtctl.campaign.spec import Campaign
 from rtctl.campaign.trials import Trial, parameter_columns, setup_of
@@ -37,8 +37,9 @@ def default_output(campaign: Campaign) -> str:
     return os.path.join("results", f"{campaign.spec.name}.parquet")
 
 
-def row_schema(campaign: Campaign):
-    return schema(parameter_columns(campaign), metrics.columns(setup_of(campaign)))
+def columns_of(campaign: Campaign) -> dict[str, str]:
+    """Column name -> kind of the campaign's rows (:func:`rtctl.campaign.results.row_columns`)."""
+    return row_columns(parameter_columns(campaign), metrics.columns(setup_of(campaign)))
 
 
 def failed_row(trial: Trial, reason: str) -> dict:
@@ -69,7 +70,7 @@ def run_campaign(campaign: Campaign, trials: Sequence[Trial], output: str, engin
                 flying[next(handed)] = trial
                 yield trial
 
-    writer = ResultsWriter(output, row_schema(campaign))
+    writer = ResultsWriter(output, columns_of(campaign))
     engine.ship(user_files(campaign.profile))   # the profile's own modules, for workers on other machines
     try:
         for i, ok, value in engine.completed(run_trial, todo(), key=lambda t: f"trial-{t.id}"):

@@ -16,6 +16,7 @@ and runs only the others.
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import tempfile
 import time
@@ -23,6 +24,7 @@ import uuid
 from pathlib import Path
 from typing import Any
 
+from rtctl.campaign import columns
 from rtctl.errors import ConfigError
 
 #: identity and bookkeeping columns, then parameters, then metrics, then timings
@@ -32,19 +34,28 @@ TIMINGS = {"setup_s": "float", "sim_s": "float", "wall_s": "float", "worker": "s
 
 
 def _arrow():
-    try:
-        import pyarrow
-        import pyarrow.parquet
-    except ImportError:
-        raise ConfigError("campaign results need pyarrow: pip install 'rtctl[campaign]'") from None
+    check_arrow()
+    import pyarrow
+    import pyarrow.parquet
     return pyarrow
 
 
-def schema(parameters: list[str], metrics: dict[str, str]):
-    """The Arrow schema of a campaign's rows."""
+def check_arrow() -> None:
+    """ConfigError (one line, exit 2) unless pyarrow is installed; found, not imported (its import, 0.2 s of CPU,
+    waits for the first part written, and is not paid before the first trial)."""
+    if importlib.util.find_spec("pyarrow") is None:
+        raise ConfigError("campaign results need pyarrow: pip install 'rtctl[campaign]'")
+
+
+def row_columns(parameters: list[str], metrics: dict[str, str]) -> dict[str, str]:
+    """Column name -> kind (``str``, ``int``, ``float``, ``bool``) of a campaign's rows, in their order."""
+    return {**IDENTITY, **{p: "float" for p in parameters}, **metrics, **TIMINGS}
+
+
+def schema(columns: dict[str, str]):
+    """The Arrow schema of rows with these columns (name -> kind, :func:`row_columns`)."""
     pa = _arrow()
     types = {"str": pa.string(), "int": pa.int64(), "float": pa.float64(), "bool": pa.bool_()}
-    columns = {**IDENTITY, **{p: "float" for p in parameters}, **metrics, **TIMINGS}
     return pa.schema([(name, types[kind]) for name, kind in columns.items()])
 
 
@@ -72,12 +83,13 @@ def check_results_path(path: str) -> None:
 class ResultsWriter:
     """Buffers rows and writes them as complete Parquet parts under ``path``."""
 
-    def __init__(self, path: str, row_schema, flush_rows: int = 64, flush_seconds: float = 2.0) -> None:
-        self.pa = _arrow()
+    def __init__(self, path: str, columns: dict[str, str], flush_rows: int = 64, flush_seconds: float = 2.0) -> None:
+        check_arrow()
+        self.pa = None                  # pyarrow, imported at the first part
         self.path = Path(path)
         check_results_path(path)
         self.path.mkdir(parents=True, exist_ok=True)
-        self.schema = row_schema
+        self.columns = columns
         self.flush_rows = flush_rows
         self.flush_seconds = flush_seconds
         self.rows: list[dict[str, Any]] = []
@@ -96,9 +108,10 @@ class ResultsWriter:
         self._last = time.monotonic()
         if not self.rows:
             return
-        names = set(self.schema.names)
-        table = self.pa.Table.from_pylist([{k: v for k, v in r.items() if k in names} for r in self.rows],
-                                          schema=self.schema)
+        if self.pa is None:
+            self.pa = _arrow()
+            self.schema = schema(self.columns)
+        table = columns.table(self.pa, self.rows, self.schema)
         final = self.path / f"part-{self._tag}-{self._part:05d}.parquet"
         temporary = final.with_suffix(".tmp")
         self.pa.parquet.write_table(table, temporary)
@@ -112,12 +125,16 @@ class ResultsWriter:
 
 
 def read_results(path: str):
-    """Every row under ``path`` as one pyarrow Table (None when there are none yet)."""
-    pa = _arrow()
+    """Every row under ``path`` as one pyarrow Table (None when there are none yet; then pyarrow is not imported).
+
+    Each part is read as one file (``ParquetFile``: ``parquet.read_table``
+    would import pandas, see :mod:`rtctl.campaign.columns`).
+    """
     parts = sorted(Path(path).glob("part-*.parquet")) if Path(path).is_dir() else []
     if not parts:
         return None
-    return pa.concat_tables([pa.parquet.read_table(p) for p in parts], promote_options="default")
+    pa = _arrow()
+    return pa.concat_tables([pa.parquet.ParquetFile(p).read() for p in parts], promote_options="default")
 
 
 def finished_ids(path: str) -> set[str]:

@@ -24,7 +24,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 
-from rtctl.campaign.execute import row_schema
+from rtctl.campaign.execute import columns_of
 from rtctl.campaign.spec import Campaign
 from rtctl.errors import ConfigError
 from rtctl.plant import build
@@ -78,7 +78,7 @@ def signals_per_cycle(campaign: Campaign) -> int:
 
 def estimate(campaign: Campaign, trials: int, workers: int) -> Estimate:
     """The memory of ``trials`` result rows and of ``workers`` trials recording at once, bytes."""
-    columns = len(row_schema(campaign).names)
+    columns = len(columns_of(campaign))
     cycles = campaign.spec.duration / campaign.profile.scan.period + 1
     return Estimate(trials, columns, workers, rows=trials * (columns * CELL_BYTES + TRIAL_BYTES),
                     records=workers * cycles * signals_per_cycle(campaign) * RECORD_BYTES)

@@ -45,8 +45,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from rtctl.campaign import summary
     from rtctl.campaign.engine import Engine
+
+    if args.trials is not None and args.trials < 1:
+        raise ConfigError(f"--trials: expected >= 1, found {args.trials}")
+    engine = Engine(scheduler=args.scheduler, workers=args.workers, inline=args.inline)
+    if not args.scheduler:
+        engine.start()      # the worker processes' fork server imports while this process imports and loads the spec
+
+    from rtctl.campaign import summary
     from rtctl.campaign.execute import default_output, run_campaign
     from rtctl.campaign.results import check_results_path, read_results
     from rtctl.campaign.size import check_memory
@@ -58,11 +65,6 @@ def main(args: argparse.Namespace) -> int:
                                                ("seed", args.seed), ("time_limit", args.time_limit),
                                                ("max_trials", args.max_trials), ("max_memory", args.max_memory))
                  if value is not None}
-    if args.trials is not None and args.trials < 1:
-        raise ConfigError(f"--trials: expected >= 1, found {args.trials}")
-    engine = Engine(scheduler=args.scheduler, workers=args.workers, inline=args.inline)
-    if not args.scheduler:
-        engine.start()      # the worker processes' fork server imports while this process loads the spec
     campaign = load_campaign(args.spec, overrides)
     trials = expand(campaign, args.trials)
     output = args.output or default_output(campaign)
