@@ -286,24 +286,28 @@ class Pid(Block):
             self.output = error
             return error
         p = self._p_gain * (self._p_weight * setpoint - y)
-        d = self.d
-        if self._kd != 0.0:
+        kd = self._kd
+        if kd != 0.0:
             ed = self._d_weight * setpoint - self._sign * y
-            if self._started:
-                if dt > 0.0:
-                    tf = self._tf
-                    self.d = d = (tf * d + self._kd * (ed - self._last)) / (tf + dt)
+            if self._started and dt > 0.0:
+                tf = self._tf
+                self.d = d = (tf * self.d + kd * (ed - self._last)) / (tf + dt)
             else:
-                self._started = True
+                self._started = True  # (already, when dt is 0: the filter holds)
+                d = self.d
             self._last = ed
+        else:
+            d = self.d
         self._r = setpoint
         self._y = y
         mode = self._mode
         if mode:
             if mode == _TO_AUTO:  # bumpless: the first auto output is the last manual one
                 self._mode = _AUTO
-                self.integral = self.output - p - d - feedforward
-            v = p + self.integral + d + feedforward
+                self.integral = integral = self.output - p - d - feedforward
+            else:
+                integral = self.integral
+            v = p + integral + d + feedforward
         else:
             v = self.manual_output
         if v > self.output_high:
@@ -320,11 +324,11 @@ class Pid(Block):
             windup = self._windup
             if windup == 0:  # clamping: no step that drives a saturated output further out
                 if saturated == 0 or (step > 0.0) != (saturated > 0):
-                    self.integral += step
+                    self.integral = integral + step
             elif windup == 1:  # back-calculation
-                self.integral += step + (u - v) * dt * self._per_tracking_time
+                self.integral = integral + (step + (u - v) * dt * self._per_tracking_time)
             else:
-                self.integral += step
+                self.integral = integral + step
         self.saturated = saturated
         self.output = u
         return u
