@@ -42,7 +42,8 @@ class Shutdown:
         The device acknowledged the write within the link's stated bound.
     enabled
         The device's last reply says it is still enabled (True), disabled
-        (False), or the link has no such word (None).
+        (False), or the link has no such word or it was not read back (None;
+        ``text`` says which).
     text
         One line for the run's end: what was written, whether and when the
         device confirmed it, its last state.

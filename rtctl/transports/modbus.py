@@ -397,9 +397,13 @@ class ModbusTransport(FieldTransport):
         if offset >= 0:
             self._words[offset] = control.enable
         took = time.monotonic() - started
-        enabled = self._still_enabled(give_up) if p.status_word is not None else None
+        # a confirmed write's read-back has a budget of its own: behind a slow drive the write's earlier
+        # tries may still be queued on the line, their replies ahead of the status word's
+        read_until = time.monotonic() + DISABLE_TIME if status == Status.OK else give_up
+        enabled = self._still_enabled(read_until) if p.status_word is not None else None
         state = {True: f"; its status word 0x{self.status_word:04X} says still enabled",
-                 False: f"; status word 0x{self.status_word:04X}: disabled", None: ""}[enabled]
+                 False: f"; status word 0x{self.status_word:04X}: disabled",
+                 None: "" if p.status_word is None else f"; status word not read back within {DISABLE_TIME:g} s"}[enabled]
         if status == Status.OK:
             return Shutdown(True, enabled, f"{self.describe()}: {what} confirmed by the drive in "
                                            f"{took * 1e3:.1f} ms ({tries} {'try' if tries == 1 else 'tries'}){state}")
@@ -408,18 +412,18 @@ class ModbusTransport(FieldTransport):
                         f"{self.describe()}: {what} NOT confirmed by the drive within {DISABLE_TIME:g} s "
                         f"({tries} {'try' if tries == 1 else 'tries'}, last {reason}){state}")
 
-    def _still_enabled(self, give_up: float) -> bool:
-        """Read the status word back (until ``give_up``); True when the drive's last word says operation enabled."""
+    def _still_enabled(self, give_up: float) -> bool | None:
+        """Read the status word back (until ``give_up``, monotonic s): True when it says operation enabled,
+        False when not, None when no reply came (the cyclic exchange's last word is not an answer)."""
         address = self.params.status_word.address
         while True:
             status, reply = self._transact(struct.pack(">BHH", 3, address, 1),
                                            max(self.timeout, min(0.1, give_up - time.monotonic())))
             if status == Status.OK and len(reply) == 4:
                 self.status_word = struct.unpack_from(">H", reply, 2)[0]
-                break
+                return self.status_word & ENABLED_MASK == ENABLED_STATE
             if status == Status.DISCONNECTED or time.monotonic() >= give_up:
-                break
-        return self.status_word & ENABLED_MASK == ENABLED_STATE
+                return None
 
     def _fc23(self) -> bytearray:
         return self._fc23_request.pack(self._words)
