@@ -14,11 +14,18 @@ it runs unchanged on any tree:
 Each mode runs beside 2 and 4 CPU hogs (``python -c 'while 1: pass'``, normal
 priority, started before the run), the cells alternating within each round
 (off/on x 2/4 hogs) so drift of the shared machine spreads over all of them.
-Reported per round and per cell (worst of the rounds): wake-up p99, p99.9 and
-max (µs, from ``--stats-json``), overruns split into the runtime's own and host
-stalls, missed slots, watchdog faults, and the host's steal time during the
-round (ms over all CPUs, /proc/stat); then on / off of p99.9 and max per hog count
-against the issue's goal (no fault with everything on, p99.9 and max at most off + 10 %).
+Reported per round and per cell: wake-up p99, p99.9 and max (µs, from
+``--stats-json``), overruns split into the runtime's own and host stalls, missed
+slots, watchdog faults, and the host's steal time during the round (ms over all
+CPUs, /proc/stat).  A cell's p99 and p99.9 are given two ways: the worst of its
+rounds, and pooled, the percentile of all its rounds' cycles together (their
+``latency_bins`` merged with :meth:`rtctl.scan.stats.Histogram.pooled`:
+5 x 20 000 cycles, so the p99.9 is the 100th latest wake-up of 100 000, not one
+run's 20th).  The max is the same either way.  Then per hog count: on / off of
+both p99.9 figures and of the max, against the issue's goal (no fault with
+everything on, p99.9 and max at most off + 10 %), judged on the pooled p99.9;
+and the A/A check that says how far either estimator moves by chance: each mode's
+rounds split in two (odd and even rounds), one half's figure over the other's.
 
 Everything it starts (hogs, the run, Chromium) runs in a process group of its
 own and is killed when the round ends, on Ctrl-C and on SIGTERM. Loopback only.
@@ -40,7 +47,7 @@ import time
 from contextlib import ExitStack, closing, contextmanager
 from pathlib import Path
 
-from rtctl.scan.stats import StealMeter
+from rtctl.scan.stats import Histogram, StealMeter
 from tests.web.browser import browser_missing, free_port, remove, start_browser, wait_until_served
 
 MODES = ("off", "on")
@@ -244,6 +251,7 @@ def one_round(mode: str, hog_count: int, seconds: float, workdir: Path, pages: i
     return {"mode": mode, "hogs": hog_count, "exit": process.returncode, "state": report["state"], "fault": fault,
             "watchdog": int(fault.startswith("watchdog")), "cycles": stats["cycles"],
             "p99": latency["p99"], "p99.9": latency["p99.9"], "max": latency["max"],
+            "latency": (report.get("latency_bins"), latency),     # None from a tree before latency_bins
             "cycle_max": stats["cycle"]["max"], "cpu_max": stats["cpu"]["max"], "gc": stats["gc"]["count"],
             "runtime": stats["overruns_runtime"], "host": stats["overruns_host"], "missed": stats["missed_slots"],
             "steal_ms": float("nan") if stolen is None else stolen, "realtime": report["realtime"], "rates": rates,
@@ -251,29 +259,56 @@ def one_round(mode: str, hog_count: int, seconds: float, workdir: Path, pages: i
             "stalls": stalls}
 
 
+def pooled(runs: list[dict]) -> dict:
+    """p99 and p99.9 (µs) of all the rounds' cycles together; NaN when a round's run wrote no ``latency_bins``."""
+    if not runs or any(r["latency"][0] is None for r in runs):
+        return {"p99": float("nan"), "p99.9": float("nan")}
+    summary = Histogram.pooled([r["latency"] for r in runs]).summary()
+    return {"p99": summary["p99"], "p99.9": summary["p99.9"]}
+
+
 def cell(runs: list[dict]) -> dict:
-    """The worst of a cell's rounds for the figures, sums for the counts."""
+    """The worst of a cell's rounds and the pooled percentiles for the figures, sums for the counts."""
+    together = pooled(runs)
     return {"rounds": len(runs), **{k: max(r[k] for r in runs) for k in ("p99", "p99.9", "max", "steal_ms")},
+            "pooled p99": together["p99"], "pooled p99.9": together["p99.9"],
+            "round p99.9": (min(r["p99.9"] for r in runs), max(r["p99.9"] for r in runs)),
             **{k: sum(r[k] for r in runs) for k in ("runtime", "host", "missed", "watchdog")}}
 
 
+def _ratio(a: float, b: float) -> float:
+    return a / b if b else float("inf")
+
+
 def table(results: dict, hog_counts: list[int]) -> list[str]:
-    """The per-cell table (µs, worst of the rounds) and the on / off ratios against the goal."""
-    lines = [f"{'mode':<5}{'hogs':>5}{'rounds':>7}{'p99':>9}{'p99.9':>9}{'max':>10}{'overruns rt/host':>18}"
-             f"{'missed':>8}{'watchdog':>9}{'steal ms':>10}"]
+    """The per-cell table (µs), the on / off ratios against the goal, and the A/A check of each estimator."""
+    lines = [f"{'':<17}{'worst round':>18}{'pooled':>18}",
+             f"{'mode':<5}{'hogs':>5}{'rounds':>7}{'p99':>9}{'p99.9':>9}{'p99':>9}{'p99.9':>9}{'max':>10}"
+             f"{'rounds p99.9':>17}{'overruns rt/host':>18}{'missed':>8}{'watchdog':>9}{'steal ms':>10}"]
     for hog_count in hog_counts:
         for mode in MODES:
             c = cell(results[mode, hog_count])
-            lines.append(f"{mode:<5}{hog_count:>5}{c['rounds']:>7}{c['p99']:>9.1f}{c['p99.9']:>9.1f}{c['max']:>10.1f}"
+            spread = f"{c['round p99.9'][0]:.1f}-{c['round p99.9'][1]:.1f}"
+            lines.append(f"{mode:<5}{hog_count:>5}{c['rounds']:>7}{c['p99']:>9.1f}{c['p99.9']:>9.1f}"
+                         f"{c['pooled p99']:>9.1f}{c['pooled p99.9']:>9.1f}{c['max']:>10.1f}{spread:>17}"
                          f"{c['runtime']:>10d}/{c['host']:<7d}{c['missed']:>8d}{c['watchdog']:>9d}"
                          f"{c['steal_ms']:>10.0f}")
     for hog_count in hog_counts:
         on, off = cell(results["on", hog_count]), cell(results["off", hog_count])
-        ratios = {k: on[k] / off[k] if off[k] else float("inf") for k in ("p99.9", "max")}
-        met = not on["watchdog"] and all(r <= GOAL for r in ratios.values())
-        lines.append(f"{hog_count} hogs, on / off: p99.9 {ratios['p99.9']:.2f}x  max {ratios['max']:.2f}x  "
-                     f"watchdog faults on {on['watchdog']}  goal (no fault, <= {GOAL:.2f}x): "
-                     f"{'met' if met else 'not met'}")
+        ratios = {k: _ratio(on[k], off[k]) for k in ("pooled p99.9", "p99.9", "max")}
+        met = not on["watchdog"] and ratios["pooled p99.9"] <= GOAL and ratios["max"] <= GOAL
+        lines.append(f"{hog_count} hogs, on / off: p99.9 pooled {ratios['pooled p99.9']:.2f}x (worst round "
+                     f"{ratios['p99.9']:.2f}x)  max {ratios['max']:.2f}x  watchdog faults on {on['watchdog']}  "
+                     f"goal (no fault, pooled p99.9 and max <= {GOAL:.2f}x): {'met' if met else 'not met'}")
+    for hog_count in hog_counts:
+        for mode in MODES:
+            runs = results[mode, hog_count]
+            odd, even = runs[0::2], runs[1::2]
+            if even:
+                lines.append(f"A/A {mode} {hog_count} hogs, rounds 1,3,.. / 2,4,..: p99.9 pooled "
+                             f"{_ratio(pooled(odd)['p99.9'], pooled(even)['p99.9']):.2f}x, worst round "
+                             f"{_ratio(cell(odd)['p99.9'], cell(even)['p99.9']):.2f}x, max "
+                             f"{_ratio(cell(odd)['max'], cell(even)['max']):.2f}x")
     return lines
 
 
@@ -318,7 +353,7 @@ def main(argv=None) -> int:
     realtime = next(iter(results.values()))[0]["realtime"]
     print(f"quanser-rip at 1 ms, {args.rounds} x {args.seconds:g} s per cell, {args.pages} pages with everything on, "
           f"{os.cpu_count()} CPUs; real-time set-up: {', '.join(realtime) or 'none'}; wake-up latency in µs, "
-          "worst of the rounds; overruns, missed slots, watchdog faults summed; steal: worst round")
+          "worst of the rounds and pooled; overruns, missed slots, watchdog faults summed; steal: worst round")
     print("\n".join(table(results, args.hogs)))
     return 0
 

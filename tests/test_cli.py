@@ -65,6 +65,9 @@ def test_real_time_1khz_run_prints_statistics(rtctl_cmd, tmp_path):
     for key in ("latency", "cycle", "cpu", "program", "period"):
         assert {"min", "median", "p99", "p99.9", "max"} <= set(summary[key])
     assert summary["overruns"] == summary["overruns_runtime"] + summary["overruns_host"]
+    bins = data["latency_bins"]    # the wake-up histogram, to pool runs (bench_stress)
+    assert sum(n for _, _, n in bins) == summary["latency"]["count"] == summary["cycles"]
+    assert bins[0][0] <= summary["latency"]["min"] * 1e3 and bins[-1][0] <= summary["latency"]["max"] * 1e3
 
 
 def test_sigterm_writes_the_safe_outputs_and_exits_zero(rtctl_cmd, tmp_path):

@@ -153,6 +153,7 @@ def main(args: argparse.Namespace) -> int:
     if args.stats_json:
         _write_stats(args.stats_json, {
             "state": state.value, "fault": executor.fault_reason, "stop": executor.stop_reason, "stats": summary,
+            "latency_bins": executor.stats.latency.bins(),
             "program": program_summary, "safe_outputs": dict(zip(executor.image.output_names, executor.applied)),
             "raw_written": list(executor.image.raw_outputs), "warnings": warnings,
             "realtime": executor.realtime_applied, "budget": budget, "io_status": io_status,

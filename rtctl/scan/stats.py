@@ -99,6 +99,35 @@ class Histogram:
         for i in compress(range(above, COARSE_BINS), islice(coarse, above, None)):
             yield coarse[i], i * COARSE_NS, COARSE_NS
 
+    def bins(self) -> list[list[int]]:
+        """``[low edge ns, width ns, count]`` of every bin that holds a value, in value order (``--stats-json``)."""
+        return [[low, width, n] for n, low, width in self._bins()]
+
+    @classmethod
+    def pooled(cls, runs) -> "Histogram":
+        """One histogram of the values of several runs, from each run's :meth:`bins` and summary.
+
+        ``runs``: ``(bins, summary)`` per run, both of a histogram with this
+        class's default origin (0: latencies and cycle times), ``summary`` as
+        :meth:`summary` gives it (µs).  Percentiles of the result are those of
+        all the runs' values together, to the same bins; min and max are exact,
+        the mean to the summaries' float rounding.
+        """
+        pooled = cls()
+        pooled.fine, pooled.coarse = [0] * FINE_BINS, [0] * COARSE_BINS
+        for bins, summary in runs:
+            for low, width, n in bins:
+                if width == FINE_NS:
+                    pooled.fine[(low - pooled.origin) // FINE_NS] += n
+                else:
+                    pooled.coarse[low // COARSE_NS] += n
+            if summary.get("count"):
+                pooled.count += summary["count"]
+                pooled.total += round(summary["mean"] * 1e3 * summary["count"])
+                pooled.minimum = min(pooled.minimum, round(summary["min"] * 1e3))
+                pooled.maximum = max(pooled.maximum, round(summary["max"] * 1e3))
+        return pooled
+
     def percentile_bounds(self, p: float) -> tuple[float, float]:
         """The interval (ns) the p-th percentile lies in: its bin, narrowed to the exact min and max."""
         if self.count == 0:

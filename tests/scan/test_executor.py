@@ -287,6 +287,32 @@ def test_histogram_percentiles():
     assert h.percentile(100) == pytest.approx(2_000_000_000, rel=1e-3)
 
 
+def test_pooled_histograms_are_the_histogram_of_all_the_values():
+    """--stats-json's latency_bins of several runs pool into one distribution, percentile for percentile."""
+    import json
+    import random
+
+    from rtctl.scan.stats import Histogram
+
+    draw = random.Random(23)
+    runs = [[int(draw.lognormvariate(10, 1.5)) for _ in range(3000)] + [draw.randrange(10**7, 10**9)]
+            for _ in range(4)]
+    alone, together = [], Histogram()
+    for values in runs:
+        h = Histogram()
+        for value in values:
+            h.add(value)
+            together.add(value)
+        alone.append(json.loads(json.dumps((h.bins(), h.summary()))))   # as written and read back
+    pooled = Histogram.pooled(alone)
+    for p in (50.0, 99.0, 99.9, 100.0):
+        assert pooled.percentile_bounds(p) == together.percentile_bounds(p)
+    assert pooled.summary()["p99.9"] != max(s["p99.9"] for _, s in alone)    # not the worst run's figure
+    assert (pooled.count, pooled.minimum, pooled.maximum) == (together.count, together.minimum, together.maximum)
+    assert pooled.bins() == together.bins()
+    assert pooled.summary()["mean"] == pytest.approx(together.summary()["mean"], rel=1e-12)
+
+
 def test_histogram_counts_values_above_a_threshold():
     from rtctl.scan.stats import Histogram
 
