@@ -115,7 +115,8 @@ class Pid(Block):
                  "derivative_weight", "output_low", "output_high", "anti_windup", "tracking_time", "action",
                  "_mode", "manual_output", "output", "integral", "d", "saturated",
                  "_kp", "_ki", "_kd", "_tf", "_sign", "_windup", "_started", "_last", "_r", "_y",
-                 "_p_gain", "_p_weight", "_i_gain", "_d_weight", "_per_tracking_time")
+                 "_p_gain", "_p_weight", "_i_gain", "_d_weight", "_per_tracking_time", "_p_on_error",
+                 "_d_on_measurement", "_minus_sign", "_d_unfiltered")
     retained_ranges: ClassVar[dict[str, Range]] = {"integral": ANY, "auto": SWITCH, "manual_output": ANY}
 
     def __init__(self, *, form: Literal["isa", "parallel"] = "isa", gain: float = 1.0,
@@ -186,13 +187,18 @@ class Pid(Block):
             self._kp, self._ki, self._kd = self.proportional_gain, self.integral_gain, self.derivative_gain
             self._tf = self.filter_time
         # the scan's coefficients, action folded in: P = p_gain·(b r - y), I step = i_gain·(r - y)·h,
-        # D input = d_weight·r - s·y
+        # D input = d_weight·r - s·y; and which of update's shorter forms apply: P = p_gain·(r - y) for
+        # b = 1, D input = -s·y for c = 0, D = Kd·Δ/h for Tf = 0 (the filter's formula with Tf = 0)
         s = self._sign
         self._p_gain = s * self._kp
         self._p_weight = self.setpoint_weight
         self._i_gain = s * self._ki
         self._d_weight = s * self.derivative_weight
         self._per_tracking_time = 1.0 / self.tracking_time if self._windup == _BACK_CALCULATION else 0.0
+        self._p_on_error = self.setpoint_weight == 1.0
+        self._d_on_measurement = self.derivative_weight == 0.0
+        self._minus_sign = -s
+        self._d_unfiltered = self._tf == 0.0
 
     def _check_limits(self, low: float, high: float, manual: float) -> None:
         if not low <= high:
@@ -279,56 +285,82 @@ class Pid(Block):
     # -- the scan ----------------------------------------------------------------------------
     def update(self, setpoint: float, measurement: float, dt: float, feedforward: float = 0.0) -> float:
         """One scan: setpoint r and measurement y (same unit), ``dt`` s since the last scan, feed-forward
-        in output units; returns the output u."""
-        y = measurement
-        error = setpoint - y
+        in output units; returns the output u.
+
+        The coefficients are the ones :meth:`_derive` computed when a parameter was last set; the auto
+        path is written out with one branch per limit (clamping's condition decided there), manual
+        is :meth:`_manual`."""
+        error = setpoint - measurement
         if error != error:  # a NaN input: NaN out, the state as it was
             self.output = error
             return error
-        p = self._p_gain * (self._p_weight * setpoint - y)
+        if self._p_on_error:
+            p = self._p_gain * error
+        else:
+            p = self._p_gain * (self._p_weight * setpoint - measurement)
         kd = self._kd
-        if kd != 0.0:
-            ed = self._d_weight * setpoint - self._sign * y
-            if self._started and dt > 0.0:
-                tf = self._tf
-                self.d = d = (tf * self.d + kd * (ed - self._last)) / (tf + dt)
+        if kd == 0.0:
+            d = self.d
+        else:
+            if self._d_on_measurement:
+                ed = self._minus_sign * measurement
+            else:
+                ed = self._d_weight * setpoint - self._sign * measurement
+            if dt > 0.0 and self._started:
+                if self._d_unfiltered:
+                    self.d = d = kd * (ed - self._last) / dt
+                else:
+                    tf = self._tf
+                    self.d = d = (tf * self.d + kd * (ed - self._last)) / (tf + dt)
             else:
                 self._started = True  # (already, when dt is 0: the filter holds)
                 d = self.d
             self._last = ed
-        else:
-            d = self.d
         self._r = setpoint
-        self._y = y
-        mode = self._mode
-        if mode:
-            if mode == _TO_AUTO:  # bumpless: the first auto output is the last manual one
-                self._mode = _AUTO
-                self.integral = integral = self.output - p - d - feedforward
-            else:
-                integral = self.integral
-            v = p + integral + d + feedforward
-        else:
-            v = self.manual_output
+        self._y = measurement
+        if self._mode != 1:  # not _AUTO
+            if self._mode == _MANUAL:
+                return self._manual()
+            self._mode = _AUTO  # _TO_AUTO, bumpless: the first auto output is the last manual one
+            self.integral = self.output - p - d - feedforward
+        integral = self.integral
+        v = p + integral + d + feedforward
+        step = self._i_gain * error * dt
+        windup = self._windup
         if v > self.output_high:
             u = self.output_high
-            saturated = 1
+            self.saturated = 1
+            if windup == 0:  # clamping: no step that drives the output further out
+                if not step > 0.0:
+                    self.integral = integral + step
+                self.output = u
+                return u
         elif v < self.output_low:
             u = self.output_low
-            saturated = -1
+            self.saturated = -1
+            if windup == 0:
+                if step > 0.0:
+                    self.integral = integral + step
+                self.output = u
+                return u
         else:
             u = v
-            saturated = 0
-        if mode:
-            step = self._i_gain * error * dt
-            windup = self._windup
-            if windup == 0:  # clamping: no step that drives a saturated output further out
-                if saturated == 0 or (step > 0.0) != (saturated > 0):
-                    self.integral = integral + step
-            elif windup == 1:  # back-calculation
-                self.integral = integral + (step + (u - v) * dt * self._per_tracking_time)
-            else:
+            self.saturated = 0
+            if windup == 0:
                 self.integral = integral + step
-        self.saturated = saturated
+                self.output = u
+                return u
+        if windup == 1:  # back-calculation
+            self.integral = integral + (step + (u - v) * dt * self._per_tracking_time)
+        else:
+            self.integral = integral + step
         self.output = u
+        return u
+
+    def _manual(self) -> float:
+        """The rest of :meth:`update` in manual: the manual output within the limits, no integral step."""
+        v = self.manual_output
+        high, low = self.output_high, self.output_low
+        self.saturated = 1 if v > high else (-1 if v < low else 0)
+        self.output = u = high if v > high else (low if v < low else v)
         return u
