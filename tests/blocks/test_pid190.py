@@ -4,8 +4,8 @@ import math
 
 import pytest
 
-from rtctl.blocks.pid190 import (NO_INTEGRAL, Pid190, Pid190Words, gains_from_words,
-                                  words_from_gains)
+from rtctl.blocks.pid190 import Pid190
+from rtctl.blocks.pid190_words import NO_INTEGRAL, Pid190Words, gains_from_words, words_from_gains
 from rtctl.errors import ConfigError
 
 

@@ -15,7 +15,7 @@ import numpy as np
 import scipy.linalg
 
 from rtctl.plant import build
-from rtctl.blocks.pid190 import gains_from_words, words_from_gains
+from rtctl.blocks.pid190_words import gains_from_words, words_from_gains
 from rtctl.errors import ConfigError
 from rtctl.machines.cp1h_cart.design_model import TABLE_II, TWO_LOOP_CONTROLLER, TWO_LOOP_Q, TWO_LOOP_R
 from rtctl.machines.cp1h_cart.plc_flow import INVERTED, Params as PlcParams, loop_scaling

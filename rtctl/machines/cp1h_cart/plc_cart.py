@@ -60,7 +60,8 @@ from rtctl.machines.cp1h_cart.energy_pump import EnergyPump
 from rtctl.machines.cp1h_cart.pendulum_frequency import FrequencyRung
 from rtctl.machines.cp1h_cart.set_points import SetPoints
 from rtctl.blocks.limits import Limit
-from rtctl.blocks.pid190 import Pid190, Pid190Words, words_from_gains
+from rtctl.blocks.pid190 import Pid190
+from rtctl.blocks.pid190_words import Pid190Words, words_from_gains
 from rtctl.blocks.program import BlockSet
 from rtctl.machines.cp1h_cart.plc_flow import angle_block, bind_channels
 from rtctl.machines.cp1h_cart.plc_inputs import InputRung

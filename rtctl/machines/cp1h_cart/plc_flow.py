@@ -46,7 +46,8 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
-from rtctl.blocks.pid190 import Pid190, Pid190Words, words_from_gains
+from rtctl.blocks.pid190 import Pid190
+from rtctl.blocks.pid190_words import Pid190Words, words_from_gains
 from rtctl.blocks.program import BlockSet
 from rtctl.machines.cp1h_cart.plc_inputs import InputRung
 from rtctl.control.program import Program

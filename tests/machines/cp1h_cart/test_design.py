@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from rtctl.blocks.pid190 import words_from_gains
+from rtctl.blocks.pid190_words import words_from_gains
 from rtctl.machines.cp1h_cart import design, design_model as seed000
 from rtctl.profile.loader import load_profile
 from rtctl.synthesis.lqr import lqr
