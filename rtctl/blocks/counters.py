@@ -139,18 +139,20 @@ class CTUD(_Counter):
     def update(self, cu: bool, cd: bool, r: bool = False, ld: bool = False) -> bool:
         """One scan with inputs CU, CD, R, LD; returns QU (CV >= PV); QD (CV <= 0) is :attr:`qd`.
 
-        The edge memories are one int, read and written once a scan, and each branch below is one
-        (last, present) pair of it, so the worst case (an edge every scan, the one a benchmark times) makes
-        one memory read, one memory write and at most three accesses to CV and its limit.
+        The edge memories are one int, read once (in the branch of the present CU, CD, no local copy) and
+        written once a scan, and each branch below is one (last, present) pair of it, so the worst case (an
+        edge every scan, the one a benchmark times) makes one memory read, one memory write and at most
+        three accesses to CV and its limit; whether CD was off is a lookup in a constant tuple (an indexed
+        tuple is cheaper here than ``& 1``).
         """
         if r or ld:
             # R (CV := 0) or else LD (CV := PV); the count inputs' edges are taken, not counted
             self._edges = (2 if cu else 0) + (1 if cd else 0)
             self.cv = cv = 0 if r else self.preset_value
             return cv >= self.preset_value
-        edges = self._edges
         if cu:
             if cd:
+                edges = self._edges
                 self._edges = 3
                 if edges == 1:                    # only CU rose: count up
                     cv = self.cv
@@ -163,20 +165,22 @@ class CTUD(_Counter):
                         self.cv = cv = cv - 1
                     return cv >= self.preset_value
                 return self.cv >= self.preset_value  # both rose (no count), or neither
-            self._edges = 2
-            if edges < 2:                         # CU rose: count up
+            if self._edges < 2:                   # CU rose: count up
+                self._edges = 2
                 cv = self.cv
                 if cv < self.cv_max:
                     self.cv = cv = cv + 1
                 return cv >= self.preset_value
+            self._edges = 2
             return self.cv >= self.preset_value
         if cd:
-            self._edges = 1
-            if not edges & 1:                     # CD rose: count down
+            if (True, False, True, False)[self._edges]:  # CD was off (memory 0 or 2): it rose, count down
+                self._edges = 1
                 cv = self.cv
                 if cv > self.cv_min:
                     self.cv = cv = cv - 1
                 return cv >= self.preset_value
+            self._edges = 1
             return self.cv >= self.preset_value
         self._edges = 0
         return self.cv >= self.preset_value
