@@ -31,8 +31,8 @@ reached ``excitation`` and the estimate is within ``bounds`` × the nominal
 ``pendulum_frequency``² of the profile.  ``trusted`` says which.
 
 Units: angles rad, positions m, ω0² rad²/s² (s⁻²), g m/s², excitation 1
-(φ is dimensionless).  Plain floats in the rung's own slots, one method call
-per scan (no block calls, no tuples), nothing allocated per call.
+(φ is dimensionless).  Plain floats in the rung's own slots: no block is
+called and no tuple unpacked per scan (only SIN and COS), nothing allocated.
 """
 
 from __future__ import annotations
