@@ -7,23 +7,20 @@ g gravity) is linear in ω0²::
 
     θ̈ = ω0² (sin θ − cos θ · ẍ / g)                    y = ω0² · φ
 
-so every scan gives one pair (φ, y) for a one-parameter least squares (plain
-least squares, no forgetting and no prior: the rod does not change while it
-runs; :class:`~rtctl.blocks.least_squares.LeastSquares` with its defaults,
-written out here as the PLC writes it).  In the PLC's instructions:
+so every scan gives one pair (φ, y) for a one-parameter recursive least
+squares (:class:`~rtctl.blocks.least_squares.LeastSquares`, plain least
+squares: the rod does not change while it runs).  In the PLC's instructions:
 
 * second differences of the measured angle (each difference wrapped to
   ±180°, CMPF + −F, so the hanging position's wrap gives no jump) and of the
   cart counter, over the scan times (−F, /F): θ̈ and ẍ of the previous scan;
 * φ = SIN θ − COS θ · ẍ / g at that scan (SIN, COS, *F, /F, −F);
 * both φ and y through the same two first-order lags (``filter_time`` each,
-  :class:`~rtctl.blocks.filters.FirstOrderLag`'s backward-Euler step written
-  out, one ``T + h`` for the four; 10 ms twice, −3 dB at 7.4 Hz on the 10 ms scan):
+  :class:`~rtctl.blocks.filters.FirstOrderLag`; 10 ms twice, −3 dB at 7.4 Hz on the 10 ms scan):
   filtering both sides of a linear model by one filter keeps it exact, and
   takes the 12-bit angle word's count (1.5 mrad, ±15 rad/s² in one second
   difference at 10 ms) out of the regression;
-* the least-squares rung (two +F sums, Σφ² and Σφy, and a /F: the estimate
-  Σφy / Σφ²).
+* the least-squares rung (two +F sums and a /F).
 
 **When the estimate is used** (``omega0_sq``): once the excitation Σφ² has
 reached ``excitation`` and the estimate is within ``bounds`` × the nominal
@@ -31,15 +28,15 @@ reached ``excitation`` and the estimate is within ``bounds`` × the nominal
 ``pendulum_frequency``² of the profile.  ``trusted`` says which.
 
 Units: angles rad, positions m, ω0² rad²/s² (s⁻²), g m/s², excitation 1
-(φ is dimensionless).  Plain floats in the rung's own slots: no block is
-called and no tuple unpacked per scan (only SIN and COS), nothing allocated.
+(φ is dimensionless).  Plain floats, nothing allocated per call.
 """
 
 from __future__ import annotations
 
 import math
-
-from rtctl.blocks.block import TIME, Block, Range
+from rtctl.blocks.block import Block, Range
+from rtctl.blocks.filters import FirstOrderLag
+from rtctl.blocks.least_squares import LeastSquares
 from rtctl.blocks.zoning import wrap_angle
 from rtctl.errors import ConfigError
 
@@ -57,41 +54,46 @@ class FrequencyRung(Block):
     gravity
         g, m/s².
     filter_time
-        Time constant of each of the two lags on φ and y, s (0: no lag).
+        Time constant of each of the two lags on φ and y, s.
     excitation
         Σφ² (dimensionless) from which the estimate may be used.
     bounds
         (low, high) factors on ``nominal`` inside which the estimate may be used.
-
-    After each scan: ``estimate`` (Σφy / Σφ², s⁻², the nominal until Σφ² > 0), ``sum_phi_sq`` (Σφ², the
-    excitation reached), ``sum_phi_y`` (Σφy, s⁻²), ``omega0_sq`` (what the energy rung uses) and ``trusted``.
     """
 
-    __slots__ = ("name", "nominal", "gravity", "filter_time", "excitation", "low", "high", "omega0_sq",
-                 "trusted", "estimate", "sum_phi_sq", "sum_phi_y", "_lowest", "_highest", "_angle", "_position",
-                 "_angle_rate", "_position_rate", "_dt", "_scans", "_phi_1", "_phi_2", "_y_1", "_y_2")
+    __slots__ = ("name", "nominal", "gravity", "excitation", "low", "high", "rls", "lags", "omega0_sq",
+                 "trusted", "_angle", "_position", "_angle_rate", "_position_rate", "_dt", "_scans",
+                 "_lowest", "_highest")
 
     def __init__(self, nominal: float, gravity: float, filter_time: float, excitation: float,
                  bounds: tuple[float, float], name: str = "omega0") -> None:
         self.name = name
         self.nominal = _POSITIVE.check(name, "nominal", nominal)
         self.gravity = _POSITIVE.check(name, "gravity", gravity)
-        self.filter_time = TIME.check(name, "filter_time", filter_time)
         self.excitation = Range(0.0).check(name, "excitation", excitation)
         self.low, self.high = (_POSITIVE.check(name, "bounds", b) for b in bounds)
         if not self.low < self.high:
             raise ConfigError(f"{name}: bounds expected (low, high) with low < high, found {tuple(bounds)!r}")
         #: the bounds on the estimate, s⁻²
         self._lowest, self._highest = self.low * self.nominal, self.high * self.nominal
+        self.rls = LeastSquares(self.nominal, name=f"{name} least squares")
+        #: phi's two lags, then y's two lags
+        self.lags = tuple(FirstOrderLag(filter_time, name=f"{name} filter {i}") for i in range(4))
         self.reset()
+
+    @property
+    def estimate(self) -> float:
+        """The least-squares estimate of ω0², s⁻² (whether or not it is used yet)."""
+        return self.rls.estimate
 
     def reset(self) -> None:
         """Forget every sample: back to the nominal ω0²."""
-        self.estimate = self.omega0_sq = self.nominal
-        self.sum_phi_sq = self.sum_phi_y = 0.0
+        self.rls.reset()
+        for lag in self.lags:
+            lag.reset()
+        self.omega0_sq = self.nominal
         self.trusted = False
         self._angle = self._position = self._angle_rate = self._position_rate = self._dt = 0.0
-        self._phi_1 = self._phi_2 = self._y_1 = self._y_2 = 0.0  # the lags' outputs
         self._scans = 0
 
     def update(self, angle: float, position: float, h: float) -> float:
@@ -103,7 +105,7 @@ class FrequencyRung(Block):
             return self.omega0_sq
         theta = self._angle
         step = angle - theta
-        if not -_PI < step <= _PI:
+        if not -_PI < step <= _PI:     # wrap_angle's own test, without its call on nearly every scan
             step = wrap_angle(step)
         angle_rate = step / h
         position_rate = (position - self._position) / h
@@ -119,28 +121,15 @@ class FrequencyRung(Block):
         self._angle_rate = angle_rate
         self._position_rate = position_rate
         self._dt = h
-        tau = self.filter_time
-        if tau != 0.0:  # each lag: out += (in - out)·h / (T + h)
-            lag = tau + h
-            first = self._phi_1
-            self._phi_1 = first = first + (phi - first) * h / lag
-            phi = self._phi_2
-            self._phi_2 = phi = phi + (first - phi) * h / lag
-            first = self._y_1
-            self._y_1 = first = first + (y - first) * h / lag
-            y = self._y_2
-            self._y_2 = y = y + (first - y) * h / lag
-        self.sum_phi_sq = information = self.sum_phi_sq + phi * phi
-        self.sum_phi_y = total = self.sum_phi_y + phi * y
-        if information > 0.0:
-            self.estimate = estimate = total / information
-        else:
-            estimate = self.estimate
-        if information >= self.excitation and self._lowest <= estimate <= self._highest:
+        first_phi, second_phi, first_y, second_y = self.lags
+        phi = second_phi.update(first_phi.update(phi, h), h)
+        y = second_y.update(first_y.update(y, h), h)
+        rls = self.rls
+        estimate = rls.update(phi, y)
+        if rls.excitation >= self.excitation and self._lowest <= estimate <= self._highest:
             self.trusted = True
             self.omega0_sq = estimate
             return estimate
         self.trusted = False
-        nominal = self.nominal
-        self.omega0_sq = nominal
+        self.omega0_sq = nominal = self.nominal
         return nominal

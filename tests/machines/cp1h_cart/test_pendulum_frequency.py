@@ -64,7 +64,7 @@ def test_the_nominal_value_until_the_estimate_is_trustworthy():
     used = []
     for angle, x in synthetic_swing(NOMINAL / 0.8, 1.5):
         used.append(identify.update(angle, x, H))
-        assert identify.trusted == (identify.sum_phi_sq >= 10.0 and 0.5 <= identify.estimate / NOMINAL <= 2.0)
+        assert identify.trusted == (identify.rls.excitation >= 10.0 and 0.5 <= identify.estimate / NOMINAL <= 2.0)
         assert used[-1] == (identify.estimate if identify.trusted else NOMINAL)
     assert used[0] == NOMINAL and used[50] == NOMINAL and used[-1] != NOMINAL
     identify.reset()
@@ -75,7 +75,7 @@ def test_an_estimate_outside_the_bounds_falls_back_to_the_nominal_value():
     identify = FrequencyRung(NOMINAL * 3.0, G, 0.01, 10.0, (0.5, 2.0))  # a nominal value 3x the rod's
     for angle, x in synthetic_swing(NOMINAL, 1.5):
         used = identify.update(angle, x, H)
-    assert identify.sum_phi_sq > 10.0 and abs(identify.estimate / NOMINAL - 1.0) < 0.015
+    assert identify.rls.excitation > 10.0 and abs(identify.estimate / NOMINAL - 1.0) < 0.015
     assert not identify.trusted and used == NOMINAL * 3.0
     swapped = load_profile("cp1h-cart", {"controllers": {"plc-flow": {"params": {"identify": {"bounds": [2, 0.5]}}}}})
     with pytest.raises(ConfigError, match=r"plc-flow identify: bounds expected \(low, high\) with low < high"):
