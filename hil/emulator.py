@@ -73,11 +73,14 @@ class PlantEmulator:
         self.resolution = min(0.1 * self.tick_period, 1e-4)
         self.faults = FaultInjector(faults or FaultPlan())
         inputs, outputs = profile.io.inputs, profile.io.outputs
-        self._in_scaling = tuple(ChannelScaling(c.scaling, c.name) for c in inputs)
-        self._in_signal = tuple(_index(plant.output_names, c, "measured signal", plant) for c in inputs)
-        self._in_noise = tuple(float(c.noise) for c in inputs)
-        self._out_scaling = tuple(ChannelScaling(c.scaling, c.name) for c in outputs)
-        self._out_signal = tuple(_index(plant.input_names, c, "input", plant) for c in outputs)
+        in_scaling = [ChannelScaling(c.scaling, c.name) for c in inputs]
+        in_signal = [_index(plant.output_names, c, "measured signal", plant) for c in inputs]
+        out_scaling = [ChannelScaling(c.scaling, c.name) for c in outputs]
+        out_signal = [_index(plant.input_names, c, "input", plant) for c in outputs]
+        #: (measured signal index, to_raw, noise sd) per input channel; (plant input index, to_eng) per output
+        self._in_channels = tuple(zip(in_signal, [s.to_raw for s in in_scaling], [float(c.noise) for c in inputs]))
+        self._noisy = any(noise > 0.0 for _, _, noise in self._in_channels)
+        self._out_channels = tuple(zip(out_signal, [s.to_eng for s in out_scaling]))
         initial = profile.plant.initial or {}
         unknown = set(initial) - set(plant.state_names)
         if unknown:
@@ -141,13 +144,13 @@ class PlantEmulator:
         The plant is first advanced to this instant with the old input, so the
         new one takes effect exactly when it arrives, not at the next tick.
         """
-        self.commanded = tuple(raw_outputs)
+        self.commanded = commanded = tuple(raw_outputs)
         self.commands += 1
         if self.released:
-            self.command_log.append((self.now(), *self.commanded))
+            self.command_log.append((time.monotonic() - self.released_at, *commanded))
         u = list(self.u)
-        for value, scaling, index in zip(raw_outputs, self._out_scaling, self._out_signal):
-            u[index] = scaling.to_eng(value)
+        for value, (index, to_eng) in zip(commanded, self._out_channels):
+            u[index] = to_eng(value)
         with self._lock:
             now = time.monotonic()
             if not self.released:
@@ -202,12 +205,14 @@ class PlantEmulator:
     # -- the plant loop -----------------------------------------------------------
     def _sample(self, x: list[float]) -> tuple[float, ...]:
         measured = self.plant.measure(x, self.u)
+        if not self._noisy:
+            return tuple([to_raw(measured[index]) for index, to_raw, _ in self._in_channels])
         raw = []
-        for scaling, index, noise in zip(self._in_scaling, self._in_signal, self._in_noise):
+        for index, to_raw, noise in self._in_channels:
             value = measured[index]
             if noise > 0.0:
                 value += self._random.gauss(0.0, noise)
-            raw.append(scaling.to_raw(value))
+            raw.append(to_raw(value))
         return tuple(raw)
 
     def _advance(self, now: float) -> None:
@@ -285,7 +290,7 @@ class PlantEmulator:
             columns[name] = data[:, 1 + i]
         for i, name in enumerate(self.plant.input_names):
             columns["u_" + name] = data[:, 1 + len(self.x) + i]
-        commands = np.array(self.command_log, dtype=float).reshape(-1, 1 + len(self._out_signal))
+        commands = np.array(self.command_log, dtype=float).reshape(-1, 1 + len(self._out_channels))
         columns["command_t"] = commands[:, 0]
         for i, channel in enumerate(self.profile.io.outputs):
             columns["command_" + channel.name] = commands[:, 1 + i]

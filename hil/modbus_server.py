@@ -13,8 +13,9 @@ does the enable value enable the drive again.
 
 Both slaves answer requests with :class:`rtctl_hil.pdu_server.PduServer`
 (FC 3, 6, 16, 23 and their exceptions) on this register image: a request
-is checked against :meth:`ModbusDrive.holds` before :meth:`ModbusDrive.read`
-/ :meth:`ModbusDrive.write` apply it.  Fault injection is the slaves' own:
+is checked against :meth:`ModbusDrive.holds`; an accepted one is announced
+(:meth:`ModbusDrive.arrived`) before :meth:`ModbusDrive.write` /
+:meth:`ModbusDrive.read` apply it.  Fault injection is the slaves' own:
 the TCP slave delays a request before it acts, suppresses or damages its
 replies and closes its sockets for a planned disconnect; the RTU slave
 applies the same reply faults to its frames.
@@ -68,12 +69,18 @@ class ModbusDrive:
             spans.append((params.comm_timeout.address, 1))
         if params.heartbeat is not None:
             spans.append((params.heartbeat, 1))
-        self.start = min(a for a, _ in spans)
-        self.count = max(a + w for a, w in spans) - self.start
+        self.start = start = min(a for a, _ in spans)
+        self.count = max(a + w for a, w in spans) - start
         self._image = [0] * self.count
         #: (offset in the image, register type, word order) of each input and output register
-        self._input_words = tuple((r.address - self.start, r.type, r.word_order) for r in self._inputs)
-        self._output_words = tuple((r.address - self.start, r.type, r.word_order) for r in self._outputs)
+        self._input_words = tuple((r.address - start, r.type, r.word_order) for r in self._inputs)
+        self._output_words = tuple((r.address - start, r.type, r.word_order) for r in self._outputs)
+        #: offsets in the image of the single-word registers (None: not in the map)
+        self._status = None if params.status_word is None else params.status_word.address - start
+        self._counter = None if params.counter is None else params.counter - start
+        self._timeout = None if params.comm_timeout is None else params.comm_timeout.address - start
+        self._control = None if params.control_word is None else params.control_word.address - start
+        self._beat = None if params.heartbeat is None else params.heartbeat - start
         if params.control_word is not None:
             emulator.set_enabled(False)
         self.requests = 0
@@ -82,65 +89,53 @@ class ModbusDrive:
         """Whether the registers ``address`` .. ``address + count - 1`` are all in the image."""
         return self.start <= address and address + count <= self.start + self.count
 
-    def read(self, address: int, count: int, seen: bool = True) -> list[int]:
-        """A valid read request (inside the image: :meth:`holds`): the registers ``address`` .. ``address + count - 1``.
-
-        ``seen=False``: its arrival was already taken (:meth:`seen`), by a slave that answers it later.
-        """
-        if seen:
-            self.seen(reading=True)
-        self._refresh()
-        return self._image[address - self.start:address - self.start + count]
-
-    def write(self, address: int, values: list[int], seen: bool = True) -> None:
-        """A valid write request (inside the image: :meth:`holds`); ``seen`` as for :meth:`read`."""
-        if seen:
-            self.seen()
-        self._written(address, values)
-
-    def seen(self, reading: bool = False) -> None:
-        """A valid request arrived: it feeds the communication timeout, unless the drive supervises a life word;
-        a read is counted in :attr:`requests`."""
-        if self.params.heartbeat is None:
+    def arrived(self, reading: bool) -> None:
+        """A valid request arrived (``reading``: it reads): it feeds the communication timeout, unless the drive
+        supervises a life word; a read is counted in :attr:`requests`.  The slave calls it before :meth:`write`
+        and :meth:`read` apply the request, at once or, for a slow drive, when its latency has passed."""
+        if self._beat is None:
             self.emulator.watchdog.feed()
         if reading:
             self.requests += 1
 
-    def _written(self, address: int, values: list[int]) -> None:
-        """Apply uint16 ``values`` written from ``address`` on (inside the image)."""
-        image, start = self._image, self.start
-        first = address - start
+    def read(self, address: int, count: int) -> list[int]:
+        """The registers ``address`` .. ``address + count - 1`` (inside the image: :meth:`holds`), refreshed now:
+        encoder counts (sampled now), status word, sample counter."""
+        image, emulator, encode = self._image, self.emulator, codecs.encode
+        for value, (offset, kind, order) in zip(emulator.raw_inputs(), self._input_words):
+            encode(value, kind, order, image, offset)
+        if self._status is not None:
+            word = STATUS_ENABLED if emulator.enabled else STATUS_DISABLED
+            if emulator.faulted:
+                word |= self.params.status_word.fault_mask
+            image[self._status] = word
+        if self._counter is not None:
+            image[self._counter] = emulator.counter
+        first = address - self.start
+        return image[first:first + count]
+
+    def write(self, address: int, values: Sequence[int]) -> None:
+        """Apply uint16 ``values`` written from ``address`` on (inside the image: :meth:`holds`)."""
+        image, emulator = self._image, self.emulator
+        first = address - self.start
         end = first + len(values)
-        beat = self.params.heartbeat
-        if beat is not None and first <= beat - start < end and values[beat - address] != image[beat - start]:
-            self.emulator.watchdog.feed()   # the master itself scanned: its life word changed
+        beat = self._beat
+        if beat is not None and first <= beat < end and values[beat - first] != image[beat]:
+            emulator.watchdog.feed()   # the master itself scanned: its life word changed
         image[first:end] = values
-        timeout = self.params.comm_timeout
-        if timeout is not None and first <= timeout.address - start < end:
-            self.emulator.watchdog.arm(image[timeout.address - start] * timeout.resolution)
+        timeout = self._timeout
+        if timeout is not None and first <= timeout < end:
+            emulator.watchdog.arm(image[timeout] * self.params.comm_timeout.resolution)
             if len(values) == 1:
                 return
         decode = codecs.decode
-        raw = [float(decode(image, offset, kind, order)) for offset, kind, order in self._output_words]
-        control = self.params.control_word
-        if control is not None:
-            word = image[control.address - start]
+        raw = tuple([float(decode(image, offset, kind, order)) for offset, kind, order in self._output_words])
+        if self._control is not None:
+            control, word = self.params.control_word, image[self._control]
             if word & control.reset and word != control.enable:
-                self.emulator.reset_fault()
-            self.emulator.set_enabled(word == control.enable)
-        self.emulator.command(raw)
-
-    def _refresh(self) -> None:
-        image, start, encode = self._image, self.start, codecs.encode
-        for value, (offset, kind, order) in zip(self.emulator.raw_inputs(), self._input_words):
-            encode(value, kind, order, image, offset)
-        if self.params.status_word is not None:
-            word = STATUS_ENABLED if self.emulator.enabled else STATUS_DISABLED
-            if self.emulator.faulted:
-                word |= self.params.status_word.fault_mask
-            image[self.params.status_word.address - start] = word
-        if self.params.counter is not None:
-            image[self.params.counter - start] = self.emulator.counter
+                emulator.reset_fault()
+            emulator.set_enabled(word == control.enable)
+        emulator.command(raw)
 
 
 def free_port(host: str) -> int:

@@ -190,21 +190,22 @@ class TcpSlave:
         if refusal is not None:
             self._send(connection, transaction, unit, refusal)
             return
+        server = self.server
+        server.arrived(pdu)   # the watchdog is fed, a read counted, when the request arrives
         delay = self._faults.delay()
         if delay > 0.0:
-            self.server.arrived(pdu)   # the watchdog is fed, a read counted, when the request arrives
             if pdu[0] == 23:
-                self.server.act(pdu, read=False, seen=False)   # FC23's write is applied at once, its read waits
+                server.act(pdu, read=False)   # FC23's write is applied at once, its read waits
             heapq.heappush(self._held, (time.monotonic() + delay, next(self._order), connection, transaction, pdu))
             return
-        self._send(connection, transaction, unit, self.server.act(pdu))
+        self._send(connection, transaction, unit, server.act(pdu))
 
     def _release(self, now: float) -> None:
         """Apply and answer the held requests whose latency has passed (applied even if their client left)."""
         held = self._held
         while held and held[0][0] <= now:
             _, _, connection, transaction, pdu = heapq.heappop(held)
-            reply = self.server.act(pdu, write=False, seen=False)
+            reply = self.server.act(pdu, write=False)
             if connection.open:
                 self._send(connection, transaction, self.unit, reply)
 

@@ -42,11 +42,22 @@ class PduServer:
 
     def __init__(self, drive) -> None:
         self.drive = drive
-        self._words = {n: struct.Struct(f">{n}H") for n in range(1, READ_LIMIT + 1)}
+        #: n big-endian words (a write's values) and a read reply (function, byte count, n words), n = 1 .. 125
+        self._words = [None, *(struct.Struct(f">{n}H") for n in range(1, READ_LIMIT + 1))]
+        self._replies = [None, *(struct.Struct(f">BB{n}H") for n in range(1, READ_LIMIT + 1))]
 
     def refusal(self, pdu: bytes) -> bytes | None:
         """The exception reply for a request the drive does not act on; None for one it does."""
         function, size, holds = pdu[0], len(pdu), self.drive.holds
+        if function == 23:
+            if size < 10:
+                return exception(function, ILLEGAL_VALUE)
+            start, count, write_start, write_count, length = _READ_WRITE.unpack_from(pdu, 1)
+            if (not 1 <= count <= READ_LIMIT or not 1 <= write_count <= READ_WRITE_WRITE_LIMIT
+                    or length != 2 * write_count or size != 10 + length):
+                return exception(function, ILLEGAL_VALUE)
+            return None if holds(start, count) and holds(write_start, write_count) \
+                else exception(function, ILLEGAL_ADDRESS)
         if function == 3 or function == 6:
             if size < 5:
                 return exception(function, ILLEGAL_VALUE)
@@ -63,55 +74,41 @@ class PduServer:
             if not 1 <= count <= WRITE_LIMIT or length != 2 * count or size != 6 + length:
                 return exception(function, ILLEGAL_VALUE)
             return None if holds(start, count) else exception(function, ILLEGAL_ADDRESS)
-        if function == 23:
-            if size < 10:
-                return exception(function, ILLEGAL_VALUE)
-            start, count, write_start, write_count, length = _READ_WRITE.unpack_from(pdu, 1)
-            if (not 1 <= count <= READ_LIMIT or not 1 <= write_count <= READ_WRITE_WRITE_LIMIT
-                    or length != 2 * write_count or size != 10 + length):
-                return exception(function, ILLEGAL_VALUE)
-            return None if holds(start, count) and holds(write_start, write_count) \
-                else exception(function, ILLEGAL_ADDRESS)
         return exception(function, ILLEGAL_FUNCTION)
 
     def arrived(self, pdu: bytes) -> None:
-        """What an accepted request does when it arrives, for a slave that acts on it later (a slow drive):
-        its write (part) and its read (part) are seen by the drive (:meth:`ModbusDrive.seen`)."""
+        """An accepted request arrived: the drive sees it (:meth:`ModbusDrive.arrived`), before or without :meth:`act`."""
         function = pdu[0]
-        if function != 3:
-            self.drive.seen()
-        if function == 3 or function == 23:
-            self.drive.seen(reading=True)
+        self.drive.arrived(function == 3 or function == 23)
 
-    def act(self, pdu: bytes, write: bool = True, read: bool = True, seen: bool = True) -> bytes:
-        """Apply a request :meth:`refusal` accepted; its reply PDU.
+    def act(self, pdu: bytes, write: bool = True, read: bool = True) -> bytes:
+        """Apply a request :meth:`refusal` accepted and :meth:`arrived` announced; its reply PDU.
 
         FC23's two parts can be applied apart: ``read=False`` applies only its
         write (the reply is then b""), ``write=False`` only its read (a slow
         drive writes at once and reads when its latency has passed).
-        ``seen=False``: :meth:`arrived` has already been called for it.
         """
         function, drive = pdu[0], self.drive
+        if function == 23:
+            start, count, write_start, write_count, _ = _READ_WRITE.unpack_from(pdu, 1)
+            if write:
+                drive.write(write_start, self._words[write_count].unpack_from(pdu, 10))
+            return self._replies[count].pack(23, 2 * count, *drive.read(start, count)) if read else b""
         if function == 3:
             start, count = _RANGE.unpack_from(pdu, 1)
-            return self._registers(3, drive.read(start, count, seen))
+            return self._replies[count].pack(3, 2 * count, *drive.read(start, count))
         if function == 6:
             address, value = _RANGE.unpack_from(pdu, 1)
-            drive.write(address, [value], seen)
-            return bytes(pdu[:5])
-        if function == 16:
+            drive.write(address, (value,))
+        else:   # 16
             start, count, _ = _WRITE.unpack_from(pdu, 1)
-            drive.write(start, list(self._words[count].unpack_from(pdu, 6)), seen)
-            return bytes(pdu[:5])
-        start, count, write_start, write_count, _ = _READ_WRITE.unpack_from(pdu, 1)
-        if write:
-            drive.write(write_start, list(self._words[write_count].unpack_from(pdu, 10)), seen)
-        return self._registers(23, drive.read(start, count, seen)) if read else b""
+            drive.write(start, self._words[count].unpack_from(pdu, 6))
+        return bytes(pdu[:5])
 
     def answer(self, pdu: bytes) -> bytes:
-        """The reply PDU to a request: its exception, or the request applied."""
-        return self.refusal(pdu) or self.act(pdu)
-
-    def _registers(self, function: int, words: list[int]) -> bytes:
-        count = len(words)
-        return bytes((function, 2 * count)) + self._words[count].pack(*words)
+        """The reply PDU to a request: its exception, or the request seen by the drive and applied."""
+        refusal = self.refusal(pdu)
+        if refusal is not None:
+            return refusal
+        self.arrived(pdu)
+        return self.act(pdu)
