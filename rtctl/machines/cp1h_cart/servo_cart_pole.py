@@ -182,6 +182,90 @@ class ServoCartPole(ParametrisedModel):
     def derivatives(self, t: float, x: Sequence[float], u: Sequence[float]) -> list[float]:
         return self.cart_pole_derivatives(x, self.drive_force(x, u))
 
+    def step(self, t: float, x: list[float], u: Sequence[float], h: float) -> list[float]:
+        """One RK4 step of length ``h`` (s), advancing ``x`` in place: :func:`~rtctl.plant.model.rk4_step` unrolled.
+
+        The four stages of :meth:`derivatives` (:meth:`drive_force` and
+        :meth:`cart_pole_derivatives`) in local floats, no lists: the same
+        operations in the same order (bit-identical results), then
+        :meth:`constrain` on the result as the generic step does (this plant is
+        not ``sampled``).  ``v_cmd`` is the same at every stage (``u`` held).
+        Stage ``i`` at ``theta, xd, td`` gives the accelerations ``(ai, bi)``;
+        the stage states are ``y`` (x + h/2 k1), ``z`` (x + h/2 k2) and ``w`` (x + h k3).
+        """
+        sin, cos = math.sin, math.cos
+        mt, ml, j, mgl, gamma, bp = self._mt, self._ml, self._j, self._mgl, self._gamma, self._bp
+        gain, fmax = self.drive_gain, self._fmax
+        mtj = mt * j
+        v = self.commanded_speed(u)
+        x0, x1, x2, x3 = x
+        half = 0.5 * h
+        s = sin(x1)
+        c = cos(x1)
+        mlc = ml * c
+        force = gain * (v - x2)
+        if force > fmax:
+            force = fmax
+        elif force < -fmax:
+            force = -fmax
+        r1 = force - gamma * x2 + ml * s * x3 * x3
+        r2 = mgl * s - bp * x3
+        det = mtj - mlc * mlc
+        a1 = (j * r1 - mlc * r2) / det
+        b1 = (mt * r2 - mlc * r1) / det
+        y1 = x1 + half * x3
+        y2 = x2 + half * a1
+        y3 = x3 + half * b1
+        s = sin(y1)
+        c = cos(y1)
+        mlc = ml * c
+        force = gain * (v - y2)
+        if force > fmax:
+            force = fmax
+        elif force < -fmax:
+            force = -fmax
+        r1 = force - gamma * y2 + ml * s * y3 * y3
+        r2 = mgl * s - bp * y3
+        det = mtj - mlc * mlc
+        a2 = (j * r1 - mlc * r2) / det
+        b2 = (mt * r2 - mlc * r1) / det
+        z1 = x1 + half * y3
+        z2 = x2 + half * a2
+        z3 = x3 + half * b2
+        s = sin(z1)
+        c = cos(z1)
+        mlc = ml * c
+        force = gain * (v - z2)
+        if force > fmax:
+            force = fmax
+        elif force < -fmax:
+            force = -fmax
+        r1 = force - gamma * z2 + ml * s * z3 * z3
+        r2 = mgl * s - bp * z3
+        det = mtj - mlc * mlc
+        a3 = (j * r1 - mlc * r2) / det
+        b3 = (mt * r2 - mlc * r1) / det
+        w1 = x1 + h * z3
+        w2 = x2 + h * a3
+        w3 = x3 + h * b3
+        s = sin(w1)
+        c = cos(w1)
+        mlc = ml * c
+        force = gain * (v - w2)
+        if force > fmax:
+            force = fmax
+        elif force < -fmax:
+            force = -fmax
+        r1 = force - gamma * w2 + ml * s * w3 * w3
+        r2 = mgl * s - bp * w3
+        det = mtj - mlc * mlc
+        sixth = h / 6.0
+        x[0] = x0 + sixth * (x2 + 2.0 * y2 + 2.0 * z2 + w2)
+        x[1] = x1 + sixth * (x3 + 2.0 * y3 + 2.0 * z3 + w3)
+        x[2] = x2 + sixth * (a1 + 2.0 * a2 + 2.0 * a3 + (j * r1 - mlc * r2) / det)
+        x[3] = x3 + sixth * (b1 + 2.0 * b2 + 2.0 * b3 + (mt * r2 - mlc * r1) / det)
+        return self.constrain(x)
+
     def constrain(self, x: list[float]) -> list[float]:
         """End stops: clamp the position, stop the cart, keep the pendulum's generalised momentum."""
         half = self._half
