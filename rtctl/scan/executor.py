@@ -232,7 +232,7 @@ class Executor:
                 if not status:
                     # 2. scale to engineering units
                     scale_inputs(raw_inputs, inputs)
-                    check = sum(raw_inputs) + sum(inputs)
+                    check = sum(raw_inputs, sum(inputs))
                     # check - check is NaN when a value is NaN or +-inf (or the sum overflows: then look closer)
                     if check - check and (_non_finite(raw_inputs) or _non_finite(inputs)):
                         status = _NON_FINITE
@@ -268,13 +268,13 @@ class Executor:
                 break
 
             # housekeeping
-            self.cycle_io = status or write_status
-            if status or write_status:
+            self.cycle_io = io = status or write_status
+            if io:
                 bad_cycles += 1
                 stats.io_bad_cycles += 1
                 if bad_cycles >= fault_cycles:
                     detail = transport.detail() if Status.DEVICE_EXCEPTION in (status, write_status) else ""
-                    self._fault(t, f"I/O fault: {Status(status or write_status).name.lower()} "
+                    self._fault(t, f"I/O fault: {Status(io).name.lower()} "
                                    f"for {bad_cycles} consecutive cycles on {transport.describe()}"
                                    + (f": {detail}" if detail else ""))
                     break

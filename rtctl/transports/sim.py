@@ -104,9 +104,10 @@ class SimTransport(Transport):
         self._offsets = [0.0] * len(self.model.input_names)
         self._input_indices = tuple(range(len(self.model.input_names)))
         self.disturbances = DisturbanceSet(tuple(profile.plant.disturbances) + tuple(disturbances), self.model)
-        self._sensor = tuple(
-            (i, self.model.output_names.index(c.source), ChannelScaling(c.scaling, c.name).to_raw, c.noise)
-            for i, c in enumerate(io.inputs))
+        sensor = [(i, self.model.output_names.index(c.source), ChannelScaling(c.scaling, c.name).to_raw, c.noise)
+                  for i, c in enumerate(io.inputs)]
+        self._exact = tuple((i, index, to_raw) for i, index, to_raw, noise in sensor if not noise)
+        self._noisy = tuple(channel for channel in sensor if channel[3])
         self._actuator = tuple(
             (i, self.model.input_names.index(c.source), ChannelScaling(c.scaling, c.name).to_eng)
             for i, c in enumerate(io.outputs))
@@ -142,12 +143,12 @@ class SimTransport(Transport):
             if lost:
                 return Status.TIMEOUT
         measured = self.model.measure(self.x, self._driven)
-        gauss = self._rng.gauss
-        for i, index, to_raw, noise in self._sensor:
-            if noise:
+        for i, index, to_raw in self._exact:
+            raw_inputs[i] = to_raw(measured[index])
+        if self._noisy:
+            gauss = self._rng.gauss
+            for i, index, to_raw, noise in self._noisy:
                 raw_inputs[i] = to_raw(measured[index] + gauss(0.0, noise))
-            else:
-                raw_inputs[i] = to_raw(measured[index])
         return _OK
 
     def _write(self, t: float, raw_outputs: Sequence[float]) -> Status:

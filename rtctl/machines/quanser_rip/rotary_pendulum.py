@@ -102,6 +102,10 @@ class RotaryPendulum(ParametrisedModel):
         self._kw = p.torque_constant * p.back_emf_constant / p.motor_resistance  # N·m·s/rad
         self._ba = p.arm_damping
         self._bt = p.pendulum_damping
+        # the fused step's constant factors, as the derivative's left-to-right products form them
+        self._kwb = self._kw + self._ba                               # arm's viscous term, N·m·s/rad
+        self._j2x2 = 2.0 * self._j2                                   # 2 J_2 of the Coriolis term
+        self._minus_h = -self._h                                      # −h of the mass matrix's coupling
         self._km = p.back_emf_constant
         self._rm = p.motor_resistance
 
@@ -127,16 +131,16 @@ class RotaryPendulum(ParametrisedModel):
         states are ``y`` (x + h/2 k1), ``z`` (x + h/2 k2) and ``w`` (x + h k3).
         """
         sin, cos = math.sin, math.cos
-        j0, j2, hm, mgl, bt = self._j0, self._j2, self._h, self._mgl, self._bt
+        j0, j2, j2x2, hm, nhm, mgl, bt = self._j0, self._j2, self._j2x2, self._h, self._minus_h, self._mgl, self._bt
         kvu = self._kv * u[0]
-        kw = self._kw + self._ba
+        kw = self._kwb
         x0, x1, x2, x3 = x
         half = 0.5 * h
         s = sin(x1)
         c = cos(x1)
         m11 = j0 + j2 * s * s
-        m12 = -hm * c
-        f1 = kvu - kw * x2 - 2.0 * j2 * s * c * x2 * x3 - hm * s * x3 * x3
+        m12 = nhm * c
+        f1 = kvu - kw * x2 - j2x2 * s * c * x2 * x3 - hm * s * x3 * x3
         f2 = j2 * s * c * x2 * x2 + mgl * s - bt * x3
         det = m11 * j2 - m12 * m12
         a1 = (j2 * f1 - m12 * f2) / det
@@ -147,8 +151,8 @@ class RotaryPendulum(ParametrisedModel):
         s = sin(y1)
         c = cos(y1)
         m11 = j0 + j2 * s * s
-        m12 = -hm * c
-        f1 = kvu - kw * y2 - 2.0 * j2 * s * c * y2 * y3 - hm * s * y3 * y3
+        m12 = nhm * c
+        f1 = kvu - kw * y2 - j2x2 * s * c * y2 * y3 - hm * s * y3 * y3
         f2 = j2 * s * c * y2 * y2 + mgl * s - bt * y3
         det = m11 * j2 - m12 * m12
         a2 = (j2 * f1 - m12 * f2) / det
@@ -159,8 +163,8 @@ class RotaryPendulum(ParametrisedModel):
         s = sin(z1)
         c = cos(z1)
         m11 = j0 + j2 * s * s
-        m12 = -hm * c
-        f1 = kvu - kw * z2 - 2.0 * j2 * s * c * z2 * z3 - hm * s * z3 * z3
+        m12 = nhm * c
+        f1 = kvu - kw * z2 - j2x2 * s * c * z2 * z3 - hm * s * z3 * z3
         f2 = j2 * s * c * z2 * z2 + mgl * s - bt * z3
         det = m11 * j2 - m12 * m12
         a3 = (j2 * f1 - m12 * f2) / det
@@ -171,8 +175,8 @@ class RotaryPendulum(ParametrisedModel):
         s = sin(w1)
         c = cos(w1)
         m11 = j0 + j2 * s * s
-        m12 = -hm * c
-        f1 = kvu - kw * w2 - 2.0 * j2 * s * c * w2 * w3 - hm * s * w3 * w3
+        m12 = nhm * c
+        f1 = kvu - kw * w2 - j2x2 * s * c * w2 * w3 - hm * s * w3 * w3
         f2 = j2 * s * c * w2 * w2 + mgl * s - bt * w3
         det = m11 * j2 - m12 * m12
         sixth = h / 6.0
