@@ -40,3 +40,20 @@ def test_a_distribution_added_to_the_search_path_is_seen_at_once(tmp_path, monke
     (info / "entry_points.txt").write_text("[rtctl.plants]\nlevel-tank = level_plugins:BigTank\n")
     changed = entry_points.read(GROUPS)               # edited in place: its entry_points.txt is watched
     assert ("rtctl.plants", "level-tank", "level_plugins:BigTank", "level-plugins", "2.0") in changed
+
+
+def test_two_search_paths_keep_a_cache_each(tmp_path, monkeypatch):
+    """A command and its campaign workers' fork server (or a worker, whose path has the profile's folder) read the
+    entry points with different paths, alternately: before, each overwrote the other's cache and both read every
+    distribution's metadata each time (0.18 s of CPU each)."""
+    monkeypatch.setenv("RTCTL_CACHE_DIR", str(tmp_path / "cache"))
+    (tmp_path / "profiles").mkdir()
+    command = list(sys.path)
+    first = entry_points.read(GROUPS)
+    monkeypatch.setattr(sys, "path", [*command, str(tmp_path / "profiles")])
+    assert entry_points.read(GROUPS) == first
+    monkeypatch.setattr(entry_points, "_scan", lambda groups: (_ for _ in ()).throw(AssertionError("rescanned")))
+    monkeypatch.setattr(sys, "path", command)
+    assert entry_points.read(GROUPS) == first          # its own file, not overwritten by the other path's
+    monkeypatch.setattr(sys, "path", [*command, str(tmp_path / "profiles")])
+    assert entry_points.read(GROUPS) == first

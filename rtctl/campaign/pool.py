@@ -2,11 +2,13 @@
 
 What ``--workers N`` runs on (and ``rtctl tune``, ``rtctl sim``'s experiments)
 when no ``--scheduler`` is given.  The workers are forked from a
-``multiprocessing`` fork server that has imported the trial runner once
-(:data:`PRELOAD`), so a worker is ready in milliseconds and a killed one is
-replaced as fast; the fork server is started by :meth:`ProcessPool.start`,
-which returns at once, so its imports overlap the caller's own work (loading
-and expanding the spec).  The workers themselves are forked at the first item.
+``multiprocessing`` fork server that has imported the trial runner and read the
+plugin registry once (:data:`PRELOAD`, :mod:`rtctl.campaign.preload`), so a
+worker is ready in milliseconds, starts its first trial as a forked
+``multiprocessing.Pool`` worker does, and a killed one is replaced as fast;
+the fork server is started by :meth:`ProcessPool.start`, which returns at
+once, so its imports overlap the caller's own work (loading and expanding the
+spec).  The workers themselves are forked at the first item.
 
 Each worker holds :data:`DEPTH` items at a time: the one it runs and the next,
 queued on its pipe, so it starts that one as soon as it has sent a result,
@@ -35,8 +37,8 @@ from collections.abc import Callable, Iterable, Iterator
 from multiprocessing.connection import Connection, wait
 from typing import Any
 
-#: modules the fork server imports once, so that every worker forked from it starts with them
-PRELOAD = ["rtctl.campaign.runner"]
+#: modules the fork server imports once, so that every worker forked from it starts with them (and what they load)
+PRELOAD = ["rtctl.campaign.preload"]
 #: deaths of a worker an item may be on before it comes back failed (as Dask's ``allowed-failures``)
 ALLOWED_FAILURES = 3
 #: items a worker holds at a time: the one it runs and the next, queued on its pipe, so that it never waits for this

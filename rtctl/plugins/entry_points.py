@@ -4,8 +4,10 @@ Reading them with :mod:`importlib.metadata` means importing it (email,
 zipfile, csv ...) and opening every installed distribution's metadata: on a
 Raspberry Pi that is a noticeable part of ``rtctl run``'s start-up.  So the
 result is kept in a small JSON file (``$RTCTL_CACHE_DIR``, else
-``$XDG_CACHE_HOME/rtctl``, else ``~/.cache/rtctl``; one per interpreter),
-valid while the search path and the modification time of each of its folders
+``$XDG_CACHE_HOME/rtctl``, else ``~/.cache/rtctl``; one per interpreter and
+search path, so that processes with different paths do not overwrite each
+other's: a command, its campaign workers' fork server, a worker whose path has
+the profile's folder), valid while the search path and the modification time of each of its folders
 are unchanged (installing, upgrading or removing a package changes its
 folder) and each contributing distribution's ``entry_points.txt`` is
 unchanged.  Otherwise the distributions are read again and the file
@@ -47,7 +49,8 @@ def _cache_file() -> Path | None:
         os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"), "rtctl")
     if base.startswith("~"):     # no home directory to expand: no cache
         return None
-    tag = f"{zlib.crc32(f'{sys.prefix}{chr(0)}{sys.executable}'.encode()):08x}"   # zlib: imported anyway
+    key = chr(0).join([sys.prefix, sys.executable, *(entry or os.getcwd() for entry in sys.path)])
+    tag = f"{zlib.crc32(key.encode()):08x}"   # zlib: imported anyway
     return Path(base) / f"entry-points-{tag}.json"
 
 

@@ -146,6 +146,30 @@ def test_an_item_that_kills_every_worker_comes_back_failed_and_the_others_run(po
     assert len(after) == 2 and after != before                  # the killed worker was replaced
 
 
+def entry_point_reads(item: int) -> int:
+    """How many times the worker that runs this item reads the installed entry points to find a plant."""
+    from rtctl import plugins
+    from rtctl.plugins import entry_points
+
+    reads = []
+    original = entry_points.read
+    entry_points.read = lambda groups: reads.append(groups) or original(groups)
+    try:
+        plugins.available("plant")
+    finally:
+        entry_points.read = original
+    return len(reads)
+
+
+def test_fresh_workers_start_with_the_plugin_registry_read():
+    """The fork server reads the registry once, as a forked Pool's parent has: before, every worker read the
+    installed distributions' metadata again at its first trial (0.18 s of CPU; the on-disk cache never matched)."""
+    with Engine(workers=2) as engine:
+        reads = [value for _, ok, value in engine.completed(entry_point_reads, range(4)) if ok]
+        assert len(set(engine.worker_pids().values())) == 2
+    assert reads == [0, 0, 0, 0]     # before: one read in each worker, at its first item
+
+
 def mark_started(item: tuple[str, int]) -> int:
     """Leave a file named after the item in the folder ``item[0]``, then return the item's number."""
     folder, number = item

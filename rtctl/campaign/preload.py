@@ -1,0 +1,26 @@
+"""What the worker processes' fork server loads once, so that every worker forked from it starts with it.
+
+Imported by the fork server (:data:`rtctl.campaign.pool.PRELOAD`), not by a
+caller: the trial runner with everything it imports, and the plugin registry
+(the installed distributions' entry points, :func:`rtctl.plugins.available`).
+A worker of ``multiprocessing.Pool`` (fork) inherits both from its parent in
+the same way.
+
+Without the registry here, each worker read it again at its first trial, and
+never from the on-disk cache (:mod:`rtctl.plugins.entry_points`): the cache is
+valid for one ``sys.path``, and a worker's is its parent's after the profile's
+folder joined it (the import root), so every worker parsed every installed
+distribution's metadata, 0.18 s of CPU on a quiet 2-core VM (0.25-0.5 s of its
+first trial's ``setup_s`` under load), and rewrote the cache for the next
+command to miss in turn (docs/campaigns.md, "Why a trial ran slower").
+"""
+
+from __future__ import annotations
+
+import rtctl.campaign.runner  # noqa: F401  (imported here to be inherited by every worker)
+from rtctl import plugins
+
+try:
+    plugins.available("plant")      # reads the registry of every kind in one pass (then cached in this process)
+except Exception:                   # noqa: BLE001  a broken installation: each trial reports it as its own error
+    pass
