@@ -17,8 +17,10 @@ command to miss in turn (docs/campaigns.md, "Why a trial ran slower").
 
 from __future__ import annotations
 
-import rtctl.campaign.runner  # noqa: F401  (imported here to be inherited by every worker)
 from rtctl import plugins
+from rtctl.campaign import runner
+
+__all__ = ["runner"]                # imported to be inherited by every worker forked from here
 
 try:
     plugins.available("plant")      # reads the registry of every kind in one pass (then cached in this process)
