@@ -51,9 +51,10 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from rtctl.errors import ConfigError
+from rtctl.profile.record import record
 
 
-@dataclass(frozen=True)
+@record
 class SimOptions:
     """Options of ``rtctl sim`` an experiment honours."""
 
@@ -73,7 +74,7 @@ class ExperimentResult:
     series: dict[str, Any] = field(default_factory=dict)
 
 
-@dataclass(frozen=True)
+@record
 class Scenario:
     """What one experiment does to the plant, as a campaign applies it.
 
@@ -89,7 +90,7 @@ class Scenario:
     disturbances: tuple = ()
 
 
-@dataclass(frozen=True)
+@record
 class TuneOptions:
     """What ``rtctl tune`` asks of a machine's tuning procedure.
 
@@ -123,7 +124,7 @@ class TuneOptions:
     progress: Callable[[int, int, float], None] | None = None
 
 
-@dataclass(frozen=True)
+@record
 class TuningOutcome:
     """What a tuning procedure found: the override to merge over the profile, and one line about the search."""
 

@@ -43,16 +43,15 @@ voltage is set to 0 and stays there.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Any, Literal
 
 from rtctl.blocks.limits import Limit
 from rtctl.control.estimators import SteadyStateVelocityEstimator
-from rtctl.control.fractional import FractionalOperator, OperatorSpec
 from rtctl.control.program import Program
 from rtctl.errors import ConfigError
 from rtctl.image import ProcessImage
 from rtctl.profile.fields import number, option, quantity
+from rtctl.profile.record import record
 
 #: fault reason: the pendulum error left ±fall_angle while balancing
 PENDULUM_FELL = "pendulum fell: |theta - pi| past fall_angle"
@@ -71,7 +70,7 @@ SEED_INPUT_WEIGHT = 1.02
 SEED_GAIN = (-6.21, 130.56, -4.22, 17.83)
 
 
-@dataclass(frozen=True)
+@record
 class Params:
     """Parameters of the ``lqr``, ``fo-lqr`` and ``afo-lqr`` kinds (defaults: seed 002).
 
@@ -175,6 +174,8 @@ class SeedBalancer(Program):
         self._k = list(self.gain)
         spec = dict(n=params.oustaloup_n, band=(params.oustaloup_low, params.oustaloup_high),
                     sampling_period=period, variant=params.oustaloup_variant, method=params.discretisation)
+        if kind != "lqr":   # the fractional operators (numpy designs) only for the kinds that use them
+            from rtctl.control.fractional import FractionalOperator, OperatorSpec
         if kind == "fo-lqr":
             self.arm_operator = FractionalOperator(OperatorSpec(pivot_order=params.arm_order, **spec),
                                                    params.arm_order)

@@ -13,7 +13,6 @@ direction bit (1 = negative) to two channels, for a pulse-train drive.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from collections.abc import Sequence
 from typing import Literal
 
@@ -24,13 +23,14 @@ from rtctl.control.program import Program
 from rtctl.errors import ConfigError
 from rtctl.image import ProcessImage
 from rtctl.profile.fields import number, option, quantity
+from rtctl.profile.record import record
 from rtctl.profile.schema import Profile
 
 FELL = "pendulum fell: angle error beyond fall_angle"
 TWO_PI = 2.0 * math.pi
 
 
-@dataclass(frozen=True, kw_only=True)
+@record(kw_only=True)
 class Params:
     positions: tuple[str, ...] = option(doc="input channels forming the position part of x, in the plant's state order")
     references: tuple[float, ...] = quantity("any", (), doc="set point per position (SI); default zeros")

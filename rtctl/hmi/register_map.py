@@ -30,9 +30,9 @@ from __future__ import annotations
 import math
 import struct
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 
 from rtctl.errors import ConfigError
+from rtctl.profile.record import record
 from rtctl.profile.schema import HmiRegister
 from rtctl.units import UNITS
 
@@ -58,7 +58,7 @@ PID190_CHECKS: dict[str, tuple[int, int, tuple[int, ...], str]] = {
 }
 
 
-@dataclass(frozen=True)
+@record
 class Register:
     """One resolved map entry."""
 

@@ -46,7 +46,6 @@ import functools
 import os
 import sys
 import typing
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -55,6 +54,7 @@ from rtctl.plugins import entry_points
 from rtctl.plugins.errors import WORDS, PluginError, described, failure, is_rtctl_file, quoted, shown
 from rtctl.plugins.loading import BUILT_TYPES, add_import_root, add_shipped, contract, import_root, load
 from rtctl.plugins.params import params_problem
+from rtctl.profile.record import record
 
 __all__ = ["BUILT_IN", "GROUPS", "WORDS", "Plugin", "PluginError", "add_shipped", "available", "build", "claims",
            "find", "import_root", "is_reference", "machine_of", "params_type", "require_machine", "resolve",
@@ -72,7 +72,7 @@ BUILT_IN = "rtctl"
 
 
 
-@dataclass(frozen=True)
+@record
 class Plugin:
     """One plugin found by :func:`available` or :func:`find`.
 

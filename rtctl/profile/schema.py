@@ -8,10 +8,11 @@ the ``Params`` dataclass of the plugin the profile names (``plant.model``,
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import Any, Literal
 
 from rtctl.profile.fields import number, option, quantity
+from rtctl.profile.record import record
 
 #: the most channels in each of ``io.inputs`` and ``io.outputs``, and the most disturbances in one list
 #: (a profile's ``plant.disturbances``; a campaign spec's own): refused at load, before any is converted
@@ -19,7 +20,7 @@ MAX_CHANNELS = 256
 MAX_DISTURBANCES = 1000
 
 
-@dataclass(frozen=True, kw_only=True)
+@record(kw_only=True)
 class LinearScaling:
     """Raw range <-> engineering range, as the SCL instruction scales.
 
@@ -34,7 +35,7 @@ class LinearScaling:
     round: bool = option(True, doc="round raw values to integers")
 
 
-@dataclass(frozen=True, kw_only=True)
+@record(kw_only=True)
 class OvervoltageAllowance:
     """Seed 001's actuator rule: continuous limit, a timed allowance above it, an absolute cap.
 
@@ -47,7 +48,7 @@ class OvervoltageAllowance:
     recovery: float = quantity("s", 1.5, minimum=0.0, doc="time at or below 'continuous' that re-arms the allowance")
 
 
-@dataclass(frozen=True, kw_only=True)
+@record(kw_only=True)
 class Channel:
     """One process-image slot: a sensor value or an actuator command."""
 
@@ -65,7 +66,7 @@ class Channel:
         return self.signal or self.name
 
 
-@dataclass(frozen=True, kw_only=True)
+@record(kw_only=True)
 class FaultPolicy:
     """What the executor does when a read or write is not OK."""
 
@@ -75,7 +76,7 @@ class FaultPolicy:
     reconnect_max: float = quantity("s", 2.0, minimum=0.0, doc="longest reconnect back-off")
 
 
-@dataclass(frozen=True, kw_only=True)
+@record(kw_only=True)
 class IOConfig:
     backend: str = option("sim", doc="transport name ('sim', 'modbus-tcp', ...) or URL")
     inputs: tuple[Channel, ...] = option(max_items=MAX_CHANNELS, doc="sensor channels, process-image order")
@@ -84,7 +85,7 @@ class IOConfig:
     links: dict[str, Any] = option(None, doc="per-transport settings, keyed by transport name")
 
 
-@dataclass(frozen=True, kw_only=True)
+@record(kw_only=True)
 class Disturbance:
     """A disturbance the simulated plant applies (pulse train, step, sine, parameter change)."""
 
@@ -98,7 +99,7 @@ class Disturbance:
     end: float | None = quantity("s", None, doc="time it stops (none = never)")
 
 
-@dataclass(frozen=True, kw_only=True)
+@record(kw_only=True)
 class PlantConfig:
     model: str = option(doc="plant model: an rtctl.plants entry point, module:attribute or ./file.py:attribute")
     params: Any = option(doc="the model's Params")
@@ -108,7 +109,7 @@ class PlantConfig:
     seed: int = number(0, minimum=0, doc="seed of the sensor-noise generator")
 
 
-@dataclass(frozen=True, kw_only=True)
+@record(kw_only=True)
 class Watchdog:
     """CODESYS-style watchdog: time x sensitivity."""
 
@@ -116,7 +117,7 @@ class Watchdog:
     hard_limit: float = quantity("s", 0.5, minimum=1e-4, maximum=60.0, doc="fault on one cycle longer than this")
 
 
-@dataclass(frozen=True, kw_only=True)
+@record(kw_only=True)
 class Realtime:
     """Real-time set-up; each item is tried, and a refusal warns once and goes on."""
 
@@ -127,7 +128,7 @@ class Realtime:
     spin: float = quantity("s", 2e-4, minimum=0.0, maximum=0.01, doc="busy-wait this long before each deadline")
 
 
-@dataclass(frozen=True, kw_only=True)
+@record(kw_only=True)
 class ScanConfig:
     period: float = quantity("s", minimum=1e-4, maximum=1.0, doc="scan period")
     watchdog: Watchdog = option(Watchdog())
@@ -137,7 +138,7 @@ class ScanConfig:
                          "safe-stop ends the run with the safe outputs; continue keeps controlling to the end")
 
 
-@dataclass(frozen=True, kw_only=True)
+@record(kw_only=True)
 class ControllerConfig:
     kind: str = option(doc="program: an rtctl.programs entry point, module:attribute or ./file.py:attribute")
     params: Any = option(doc="the kind's Params")
@@ -147,7 +148,7 @@ class ControllerConfig:
                                                    "that leaves an axis unguarded is refused unless it is listed here)")
 
 
-@dataclass(frozen=True, kw_only=True)
+@record(kw_only=True)
 class HmiRegister:
     """One entry of the runtime's Modbus map (see :mod:`rtctl.hmi.register_map`).
 
@@ -181,7 +182,7 @@ class HmiRegister:
                                           "travel:CHANNEL (a travel axis's limit) or balance (upright ± region)")
 
 
-@dataclass(frozen=True, kw_only=True)
+@record(kw_only=True)
 class HmiConfig:
     """The runtime's own Modbus TCP server for HMI/SCADA access (secure defaults)."""
 
@@ -198,7 +199,7 @@ class HmiConfig:
     registers: tuple[HmiRegister, ...] = option((), doc="the register map")
 
 
-@dataclass(frozen=True, kw_only=True)
+@record(kw_only=True)
 class WebConfig:
     """The web dashboard of ``rtctl run`` (see :mod:`rtctl.web`; secure defaults).
 
@@ -221,7 +222,7 @@ class WebConfig:
     write_timeout: float = quantity("s", 1.0, minimum=0.01, maximum=30.0, doc="longest wait for the scan to apply a change")
 
 
-@dataclass(frozen=True, kw_only=True)
+@record(kw_only=True)
 class LogConfig:
     """``--log FILE``: what the recorder records and how often it flushes."""
 
@@ -230,7 +231,7 @@ class LogConfig:
     buffer: float = quantity("s", 5.0, minimum=0.1, maximum=600.0, doc="ring-buffer length in scan time")
 
 
-@dataclass(frozen=True, kw_only=True)
+@record(kw_only=True)
 class StatusField:
     """One figure of ``rtctl run``'s live status line (formatted by :mod:`rtctl.log.status`).
 
@@ -249,7 +250,7 @@ class StatusField:
     names: tuple[str, ...] = option((), doc="words for the values 0, 1, 2 ... (a region or mode code)")
 
 
-@dataclass(frozen=True, kw_only=True)
+@record(kw_only=True)
 class BalanceWatch:
     """What the end-of-run verdict of a pendulum profile watches (see :mod:`rtctl.log.verdict`)."""
 
@@ -260,7 +261,7 @@ class BalanceWatch:
     position: str | None = option(None, doc="input channel of the cart position (m) or arm angle (rad)")
 
 
-@dataclass(frozen=True, kw_only=True)
+@record(kw_only=True)
 class TravelAxis:
     """A linear axis's braking-distance guard (:class:`rtctl.blocks.travel_guard.TravelGuard`)."""
 
@@ -272,7 +273,7 @@ class TravelAxis:
     speed_filter: float = quantity("s", 0.0, minimum=0.0, doc="first-order lag on the speed estimate; 0 = none")
 
 
-@dataclass(frozen=True, kw_only=True)
+@record(kw_only=True)
 class SettleWatch:
     """What the end-of-run verdict of a set-point loop judges (see :mod:`rtctl.log.settle`).
 
@@ -319,7 +320,7 @@ class SettleWatch:
         object.__setattr__(self, "relative", relative)
 
 
-@dataclass(frozen=True, kw_only=True)
+@record(kw_only=True)
 class RetainConfig:
     """Retained values: online parameters and block states that survive a restart (:mod:`rtctl.retain`).
 
@@ -336,7 +337,7 @@ class RetainConfig:
     controllers: tuple[str, ...] = option((), doc="retained while one of these controllers runs; empty = always")
 
 
-@dataclass(frozen=True, kw_only=True)
+@record(kw_only=True)
 class Profile:
     name: str = option()
     description: str = option(doc="one line for 'rtctl profiles'")

@@ -15,7 +15,8 @@ from __future__ import annotations
 import abc
 import enum
 from collections.abc import Sequence
-from dataclasses import dataclass
+
+from rtctl.profile.record import record
 
 
 class Status(enum.IntEnum):
@@ -32,7 +33,7 @@ class Status(enum.IntEnum):
     NON_FINITE = 7
 
 
-@dataclass(frozen=True)
+@record
 class Shutdown:
     """What the link's last write at close achieved: the safe outputs and the drive's disable.
 

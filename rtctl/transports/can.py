@@ -62,11 +62,11 @@ import dataclasses
 import struct
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Any, Literal
 
 from rtctl.errors import ConfigError, TransportError
 from rtctl.profile.fields import number, option, quantity
+from rtctl.profile.record import record
 from rtctl.transports import feasibility
 from rtctl.transports.base import Shutdown, Status
 from rtctl.transports.link import DISABLE_TIME, FieldTransport, io_timeout, link_params, parse_url
@@ -101,7 +101,7 @@ def tpdo_id(number: int, node: int) -> int:
     return 0x180 + 0x100 * (number - 1) + node
 
 
-@dataclass(frozen=True)
+@record
 class PdoField:
     """One mapped object: a channel signal, or ``controlword`` / ``statusword``."""
 
@@ -109,7 +109,7 @@ class PdoField:
     type: Literal["int8", "uint8", "int16", "uint16", "int32", "uint32"] = option("int32")
 
 
-@dataclass(frozen=True)
+@record
 class Pdo:
     number: int = number(minimum=1, maximum=4, doc="PDO number: COB-ID 0x180/0x200 + 0x100 (n-1) + node")
     fields: tuple[PdoField, ...] = option(doc="mapped objects in byte order, at most 8 bytes")
@@ -122,7 +122,7 @@ def pdo_format(pdo: Pdo) -> struct.Struct:
     return layout
 
 
-@dataclass(frozen=True)
+@record
 class Params:
     """``io.links.can``."""
 

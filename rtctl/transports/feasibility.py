@@ -16,12 +16,12 @@ All times are in seconds.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 from rtctl.errors import InfeasibleError
+from rtctl.profile.record import record
 
 
-@dataclass(frozen=True)
+@record
 class Estimate:
     """Time one scan's exchange needs on a link, and how it was worked out."""
 

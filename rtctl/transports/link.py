@@ -18,6 +18,7 @@ from typing import Any
 from urllib.parse import parse_qsl, urlsplit
 
 from rtctl.errors import ConfigError
+from rtctl.profile.record import record
 from rtctl.transports.base import Transport
 
 #: s a link's close waits for the device to acknowledge the safe outputs and the disable, retrying,
@@ -25,7 +26,7 @@ from rtctl.transports.base import Transport
 DISABLE_TIME = 1.0
 
 
-@dataclasses.dataclass(frozen=True)
+@record
 class LinkUrl:
     scheme: str
     host: str

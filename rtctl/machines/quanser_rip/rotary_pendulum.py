@@ -31,17 +31,17 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
 from rtctl.plant.parameters import ParametrisedModel
 from rtctl.profile.fields import quantity
+from rtctl.profile.record import record
 
 _SEED = "seed 002 Table I"
 
 
-@dataclass(frozen=True)
+@record
 class Params:
     """Physical parameters of the rotary pendulum; defaults are seed 002 Table I."""
 
