@@ -10,7 +10,8 @@ memory), the retain store (quanser-rip has no ``retain``), the feasibility
 check's ``statistics``, the libc lookup of ``mlockall`` (``ctypes.util``,
 ``subprocess``), the block library beyond the blocks the controller uses,
 the log file's modules (no ``--log``), the fractional operators
-(quanser-rip's ``lqr`` uses none), and the modules of the error paths
+(quanser-rip's ``lqr`` uses none), the public API module ``rtctl.api``
+(the machine's package needs only :mod:`rtctl.machine`), and the modules of the error paths
 only (``traceback``, ``difflib``).  The command runs in a fresh interpreter
 (this test process has imported everything).  What the preflight does need of the HMI (the configuration and
 its sources checked) it still does: a bad ``hmi.allow`` entry or register
@@ -34,7 +35,7 @@ NOT_FOR_FAST = ("rtctl.hmi.server", "rtctl.scan.handoff", "rtctl.scan.child_proc
                 "rtctl.housekeeping", "multiprocessing", "mmap", "logging", "rtctl.retain", "hashlib",
                 "statistics", "ctypes.util", "subprocess", "traceback", "difflib", "rtctl.blocks.pid190",
                 "rtctl.blocks.timers", "rtctl.blocks.counters", "rtctl.transports.modbus", "rtctl.log.fileformat",
-                "rtctl.log.events", "rtctl.control.fractional")
+                "rtctl.log.events", "rtctl.control.fractional", "rtctl.api")
 
 RUN = """
 import json, sys

@@ -18,7 +18,7 @@ campaign ``campaigns/quanser-rip-friction-latency.yaml`` (:data:`CAMPAIGNS`).
 
 from __future__ import annotations
 
-from rtctl.api import ModuleMachine, Scenario
+from rtctl.machine import ModuleMachine, Scenario   # not rtctl.api: its plant and transport helpers are not needed here
 
 PROFILE = "quanser-rip"
 CAMPAIGNS = ("campaigns/quanser-rip-friction-latency.yaml",)
