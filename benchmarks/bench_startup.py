@@ -1,7 +1,8 @@
 """Start-up time of ``rtctl validate`` and ``rtctl run``: the lean import path against the eager one.
 
 Each command is started as a fresh interpreter, in rounds that alternate the
-variants (so load from other jobs spreads over all of them):
+variants, each round starting with the next one (so load from other jobs, and
+whatever a command leaves behind, spreads over all of them):
 
 - ``lean``: ``python -m rtctl ARGS``, this tree as it is;
 - ``eager``: the same command after importing what the runtime loaded at
@@ -86,12 +87,17 @@ def measure(rounds: int, baseline_tree: Path | None) -> dict[str, dict[str, floa
     samples: dict[str, dict[str, list[float]]] = {name: {} for name in (*COMMANDS, *FLOORS)}
     for argv, cwd, e in [v(a) for a in COMMANDS.values() for v in variants.values()]:
         seconds_to_exit(argv, cwd, e)   # warm the file cache and the byte code once
-    for _ in range(rounds):
+    names = list(variants)
+    for round_ in range(rounds):
         for label, code in FLOORS.items():
             samples[label].setdefault("lean", []).append(seconds_to_exit([sys.executable, "-c", code], here, env))
+        # each round starts with another variant, so that none always runs right after the same command (in a
+        # fixed order the lean `run ... 0.01 s`, always right after the tree before's `validate cp1h-cart`, came out
+        # slower than the tree before in three runs out of three, its `0.1 s` faster)
+        order = names[round_ % len(names):] + names[:round_ % len(names)]
         for label, args in COMMANDS.items():
-            for variant, build in variants.items():
-                samples[label].setdefault(variant, []).append(seconds_to_exit(*build(args)))
+            for variant in order:
+                samples[label].setdefault(variant, []).append(seconds_to_exit(*variants[variant](args)))
     shutil.rmtree(cache, ignore_errors=True)
     return {label: {variant: statistics.median(values) for variant, values in by_variant.items()}
             for label, by_variant in samples.items()}
