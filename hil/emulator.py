@@ -95,6 +95,11 @@ class PlantEmulator:
         self.command_log: list[tuple[float, ...]] = []
         self._random = random.Random(profile.plant.seed)
         self._lock = threading.Lock()
+        #: the (state, input) lists the last noise-free sample was taken of, and that sample: the lists are
+        #: replaced, never changed in place, so the same two objects mean the same sample
+        self._sampled: tuple[Any, Any, tuple[float, ...]] = (None, None, ())
+        #: the raw outputs the held input was converted from (:meth:`command`)
+        self._converted: tuple[float, ...] | None = None
         self._raw = self._sample(self.x)
         #: increments each integration tick (wraps at 2**16); frozen with the encoder
         self.counter = 0
@@ -148,9 +153,13 @@ class PlantEmulator:
         self.commands += 1
         if self.released:
             self.command_log.append((time.monotonic() - self.released_at, *commanded))
-        u = list(self.u)
-        for value, (index, to_eng) in zip(commanded, self._out_channels):
-            u[index] = to_eng(value)
+        if commanded == self._converted and self.u is self._pending:
+            u = self._pending   # the same outputs again, the input they set still held: nothing to convert
+        else:
+            u = list(self.u)
+            for value, (index, to_eng) in zip(commanded, self._out_channels):
+                u[index] = to_eng(value)
+            self._converted = commanded
         with self._lock:
             now = time.monotonic()
             if not self.released:
@@ -204,9 +213,16 @@ class PlantEmulator:
 
     # -- the plant loop -----------------------------------------------------------
     def _sample(self, x: list[float]) -> tuple[float, ...]:
-        measured = self.plant.measure(x, self.u)
+        """The raw inputs of state ``x`` with the held input; a noise-free one is taken again only when either changed."""
+        u = self.u
         if not self._noisy:
-            return tuple([to_raw(measured[index]) for index, to_raw, _ in self._in_channels])
+            sampled_x, sampled_u, raw = self._sampled
+            if x is not sampled_x or u is not sampled_u:
+                measured = self.plant.measure(x, u)
+                raw = tuple([to_raw(measured[index]) for index, to_raw, _ in self._in_channels])
+                self._sampled = (x, u, raw)
+            return raw
+        measured = self.plant.measure(x, u)
         raw = []
         for index, to_raw, noise in self._in_channels:
             value = measured[index]

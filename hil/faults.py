@@ -110,6 +110,14 @@ class FaultInjector:
         self.corrupt_all = False
         self.link_is_down = False
         self.link_changed = threading.Event()
+        #: the plan holds no reply fault (latency, late replies, drops, damage, planned silence or link-down)
+        self.quiet = (plan.latency == 0.0 and plan.late_every == 0 and plan.drop == 0.0 and plan.corrupt == 0.0
+                      and plan.silent_at is None and plan.disconnect_at is None)
+
+    def passes(self) -> bool:
+        """No reply fault can strike now (a quiet plan and no switch set): a reply goes out at once, as it is,
+        and :meth:`delay`, :meth:`suppress_reply` and :meth:`damage` would count and draw nothing."""
+        return self.quiet and not (self.silent or self.down or self.corrupt_all)
 
     def report_link(self, down: bool) -> None:
         """Called by a device server after it closed or reopened the link."""

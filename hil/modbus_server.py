@@ -81,6 +81,15 @@ class ModbusDrive:
         self._timeout = None if params.comm_timeout is None else params.comm_timeout.address - start
         self._control = None if params.control_word is None else params.control_word.address - start
         self._beat = None if params.heartbeat is None else params.heartbeat - start
+        #: image offsets [low, high) the input registers span (a write there is overwritten by the next read) and
+        #: the output registers span (decoded again only when a word in it changed)
+        self._in_span = _span(self._input_words)
+        self._out_span = _span(self._output_words)
+        #: the raw inputs last encoded into the image (None each: none is there); the output words last decoded
+        #: and their raw values
+        self._unencoded = (None,) * len(self._input_words)
+        self._encoded: tuple[float | None, ...] = self._unencoded
+        self._decoded: tuple[list[int] | None, tuple[float, ...]] = (None, ())
         if params.control_word is not None:
             emulator.set_enabled(False)
         self.requests = 0
@@ -101,9 +110,14 @@ class ModbusDrive:
     def read(self, address: int, count: int) -> list[int]:
         """The registers ``address`` .. ``address + count - 1`` (inside the image: :meth:`holds`), refreshed now:
         encoder counts (sampled now), status word, sample counter."""
-        image, emulator, encode = self._image, self.emulator, codecs.encode
-        for value, (offset, kind, order) in zip(emulator.raw_inputs(), self._input_words):
-            encode(value, kind, order, image, offset)
+        image, emulator = self._image, self.emulator
+        raw, encoded = emulator.raw_inputs(), self._encoded
+        if raw is not encoded:   # a new sample (the same one is the same tuple): its changed values encoded
+            encode = codecs.encode
+            for value, old, (offset, kind, order) in zip(raw, encoded, self._input_words):
+                if value != old:
+                    encode(value, kind, order, image, offset)
+            self._encoded = raw
         if self._status is not None:
             word = STATUS_ENABLED if emulator.enabled else STATUS_DISABLED
             if emulator.faulted:
@@ -123,19 +137,33 @@ class ModbusDrive:
         if beat is not None and first <= beat < end and values[beat - first] != image[beat]:
             emulator.watchdog.feed()   # the master itself scanned: its life word changed
         image[first:end] = values
+        low, high = self._in_span
+        if first < high and low < end:
+            self._encoded = self._unencoded   # input words written: the next read encodes its sample again
         timeout = self._timeout
         if timeout is not None and first <= timeout < end:
             emulator.watchdog.arm(image[timeout] * self.params.comm_timeout.resolution)
             if len(values) == 1:
                 return
-        decode = codecs.decode
-        raw = tuple([float(decode(image, offset, kind, order)) for offset, kind, order in self._output_words])
+        low, high = self._out_span
+        words, raw = self._decoded
+        if image[low:high] != words:
+            decode = codecs.decode
+            raw = tuple([float(decode(image, offset, kind, order)) for offset, kind, order in self._output_words])
+            self._decoded = (image[low:high], raw)
         if self._control is not None:
             control, word = self.params.control_word, image[self._control]
             if word & control.reset and word != control.enable:
                 emulator.reset_fault()
             emulator.set_enabled(word == control.enable)
         emulator.command(raw)
+
+
+def _span(words: Sequence[tuple[int, str, str]]) -> tuple[int, int]:
+    """The image offsets [low, high) that (offset, register type, word order) registers cover; (0, 0) for none."""
+    if not words:
+        return 0, 0
+    return min(o for o, _, _ in words), max(o + codecs.width(kind) for o, kind, _ in words)
 
 
 def free_port(host: str) -> int:

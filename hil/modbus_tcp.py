@@ -192,7 +192,8 @@ class TcpSlave:
             return
         server = self.server
         server.arrived(pdu)   # the watchdog is fed, a read counted, when the request arrives
-        delay = self._faults.delay()
+        faults = self._faults
+        delay = 0.0 if faults.quiet else faults.delay()
         if delay > 0.0:
             if pdu[0] == 23:
                 server.act(pdu, read=False)   # FC23's write is applied at once, its read waits
@@ -211,9 +212,11 @@ class TcpSlave:
 
     def _send(self, connection: _Connection, transaction: int, unit: int, pdu: bytes) -> None:
         faults = self._faults
-        if faults.suppress_reply(self._emulator.now()):
-            return
-        frame = faults.damage(MBAP.pack(transaction, 0, len(pdu) + 1, unit) + pdu, 4, 6)
+        frame = MBAP.pack(transaction, 0, len(pdu) + 1, unit) + pdu
+        if not faults.passes():
+            if faults.suppress_reply(self._emulator.now()):
+                return
+            frame = faults.damage(frame, 4, 6)
         try:
             sent = connection.sock.send(frame)
         except OSError:
