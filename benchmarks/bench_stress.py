@@ -26,11 +26,16 @@ both p99.9 figures and of the max, against the issue's goal (no fault with
 everything on, p99.9 and max at most off + 10 %), judged on the pooled p99.9;
 and the A/A check that says how far either estimator moves by chance: each mode's
 rounds split in two (odd and even rounds), one half's figure over the other's.
+Because a p99.9 here sits at the knee of the distribution (most wake-ups are
+0.1 µs late, a few in 1 000 are ~100 µs late: the host's), it jumps between
+the two as the share of late cycles crosses 0.1 %; so each cell also counts
+the cycles that woke more than 50 and 500 µs late, of all its rounds' cycles.
+``--json FILE`` keeps every round's figures and bins.
 
 Everything it starts (hogs, the run, Chromium) runs in a process group of its
 own and is killed when the round ends, on Ctrl-C and on SIGTERM. Loopback only.
 
-    python -m benchmarks.bench_stress [--seconds 20] [--rounds 5] [--hogs 2 4] [--pages 3]
+    python -m benchmarks.bench_stress [--seconds 20] [--rounds 5] [--hogs 2 4] [--pages 3] [--json FILE]
 """
 
 from __future__ import annotations
@@ -53,6 +58,9 @@ from tests.web.browser import browser_missing, free_port, remove, start_browser,
 MODES = ("off", "on")
 #: the goal: everything on at most this factor of everything off (p99.9 and max)
 GOAL = 1.10
+#: wake-up latencies (µs) whose exceedances are counted per cell: the tail as counts, which a p99.9 at the knee
+#: of a distribution that is 0.1 µs for 99.9 % of the cycles and ~100 µs for the rest cannot show
+LATE_US = (50, 500)
 HOG = "while 1: pass"
 POLL_S = 0.1
 
@@ -260,18 +268,23 @@ def one_round(mode: str, hog_count: int, seconds: float, workdir: Path, pages: i
 
 
 def pooled(runs: list[dict]) -> dict:
-    """p99 and p99.9 (µs) of all the rounds' cycles together; NaN when a round's run wrote no ``latency_bins``."""
+    """p99 and p99.9 (µs) of all the rounds' cycles together, and how many woke later than each of :data:`LATE_US`.
+
+    NaN (and no counts) when a round's run wrote no ``latency_bins`` (a tree before them).
+    """
     if not runs or any(r["latency"][0] is None for r in runs):
-        return {"p99": float("nan"), "p99.9": float("nan")}
-    summary = Histogram.pooled([r["latency"] for r in runs]).summary()
-    return {"p99": summary["p99"], "p99.9": summary["p99.9"]}
+        return {"p99": float("nan"), "p99.9": float("nan"), "late": {}}
+    together = Histogram.pooled([r["latency"] for r in runs])
+    summary = together.summary()
+    return {"p99": summary["p99"], "p99.9": summary["p99.9"],
+            "late": {us: together.count_above(us * 1000) for us in LATE_US}}
 
 
 def cell(runs: list[dict]) -> dict:
     """The worst of a cell's rounds and the pooled percentiles for the figures, sums for the counts."""
     together = pooled(runs)
     return {"rounds": len(runs), **{k: max(r[k] for r in runs) for k in ("p99", "p99.9", "max", "steal_ms")},
-            "pooled p99": together["p99"], "pooled p99.9": together["p99.9"],
+            "pooled p99": together["p99"], "pooled p99.9": together["p99.9"], "late": together["late"],
             "round p99.9": (min(r["p99.9"] for r in runs), max(r["p99.9"] for r in runs)),
             **{k: sum(r[k] for r in runs) for k in ("runtime", "host", "missed", "watchdog")}}
 
@@ -284,13 +297,15 @@ def table(results: dict, hog_counts: list[int]) -> list[str]:
     """The per-cell table (µs), the on / off ratios against the goal, and the A/A check of each estimator."""
     lines = [f"{'':<17}{'worst round':>18}{'pooled':>18}",
              f"{'mode':<5}{'hogs':>5}{'rounds':>7}{'p99':>9}{'p99.9':>9}{'p99':>9}{'p99.9':>9}{'max':>10}"
-             f"{'rounds p99.9':>17}{'overruns rt/host':>18}{'missed':>8}{'watchdog':>9}{'steal ms':>10}"]
+             f"{'rounds p99.9':>17}{'> 50 us':>9}{'> 500 us':>9}{'overruns rt/host':>18}{'missed':>8}{'watchdog':>9}"
+             f"{'steal ms':>10}"]
     for hog_count in hog_counts:
         for mode in MODES:
             c = cell(results[mode, hog_count])
             spread = f"{c['round p99.9'][0]:.1f}-{c['round p99.9'][1]:.1f}"
             lines.append(f"{mode:<5}{hog_count:>5}{c['rounds']:>7}{c['p99']:>9.1f}{c['p99.9']:>9.1f}"
                          f"{c['pooled p99']:>9.1f}{c['pooled p99.9']:>9.1f}{c['max']:>10.1f}{spread:>17}"
+                         f"{c['late'].get(50, -1):>9d}{c['late'].get(500, -1):>9d}"
                          f"{c['runtime']:>10d}/{c['host']:<7d}{c['missed']:>8d}{c['watchdog']:>9d}"
                          f"{c['steal_ms']:>10.0f}")
     for hog_count in hog_counts:
@@ -299,7 +314,9 @@ def table(results: dict, hog_counts: list[int]) -> list[str]:
         met = not on["watchdog"] and ratios["pooled p99.9"] <= GOAL and ratios["max"] <= GOAL
         lines.append(f"{hog_count} hogs, on / off: p99.9 pooled {ratios['pooled p99.9']:.2f}x (worst round "
                      f"{ratios['p99.9']:.2f}x)  max {ratios['max']:.2f}x  watchdog faults on {on['watchdog']}  "
-                     f"goal (no fault, pooled p99.9 and max <= {GOAL:.2f}x): {'met' if met else 'not met'}")
+                     f"goal (no fault, pooled p99.9 and max <= {GOAL:.2f}x): {'met' if met else 'not met'}; "
+                     + "  ".join(f"woke > {us} us: on {on['late'].get(us, -1)}, off {off['late'].get(us, -1)}"
+                                 for us in LATE_US))
     for hog_count in hog_counts:
         for mode in MODES:
             runs = results[mode, hog_count]
@@ -308,7 +325,8 @@ def table(results: dict, hog_counts: list[int]) -> list[str]:
                 lines.append(f"A/A {mode} {hog_count} hogs, rounds 1,3,.. / 2,4,..: p99.9 pooled "
                              f"{_ratio(pooled(odd)['p99.9'], pooled(even)['p99.9']):.2f}x, worst round "
                              f"{_ratio(cell(odd)['p99.9'], cell(even)['p99.9']):.2f}x, max "
-                             f"{_ratio(cell(odd)['max'], cell(even)['max']):.2f}x")
+                             f"{_ratio(cell(odd)['max'], cell(even)['max']):.2f}x, woke > {LATE_US[0]} us "
+                             f"{pooled(odd)['late'].get(LATE_US[0], -1)} / {pooled(even)['late'].get(LATE_US[0], -1)}")
     return lines
 
 
@@ -334,6 +352,7 @@ def main(argv=None) -> int:
     parser.add_argument("--rounds", type=int, default=5, help="rounds per mode and hog count")
     parser.add_argument("--hogs", type=int, nargs="+", default=[2, 4], help="CPU hog counts")
     parser.add_argument("--pages", type=int, default=3, help="dashboard pages open with everything on (0: none)")
+    parser.add_argument("--json", type=Path, help="also write every round's figures and wake-up bins here")
     parser.add_argument("--probe", action="store_true",
                         help="watch each run with benchmarks.probe_stalls (SCHED_FIFO 90: it perturbs the figures)")
     args = parser.parse_args(argv)
@@ -355,6 +374,8 @@ def main(argv=None) -> int:
           f"{os.cpu_count()} CPUs; real-time set-up: {', '.join(realtime) or 'none'}; wake-up latency in µs, "
           "worst of the rounds and pooled; overruns, missed slots, watchdog faults summed; steal: worst round")
     print("\n".join(table(results, args.hogs)))
+    if args.json:
+        args.json.write_text(json.dumps([r for runs in results.values() for r in runs]), encoding="utf-8")
     return 0
 
 

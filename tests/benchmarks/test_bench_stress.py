@@ -21,6 +21,9 @@ def test_two_rounds_per_mode_give_every_figure_of_the_table(tmp_path):
     assert [line.split()[:3] for line in lines[2:4]] == [["off", "0", "2"], ["on", "0", "2"]]
     assert lines[4].startswith("0 hogs, on / off: p99.9 pooled ")
     assert [line.split()[:3] for line in lines[5:7]] == [["A/A", "off", "0"], ["A/A", "on", "0"]]
+    late = bench_stress.pooled(results["off", 0])["late"]      # the tail as counts of the pooled cycles
+    assert sorted(late) == list(bench_stress.LATE_US) and late[50] >= late[500] >= 0
+    assert late[500] >= sum(1 for r in results["off", 0] if r["max"] > 500.1)     # a round's max is one of them
 
 
 def test_hogs_are_gone_after_the_block_even_when_it_raises():
