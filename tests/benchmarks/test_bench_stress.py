@@ -13,7 +13,8 @@ def test_two_rounds_per_mode_give_every_figure_of_the_table(tmp_path):
             assert (r["mode"], r["exit"], r["state"], r["watchdog"]) == (mode, 0, "stopped", 0), r
             assert r["cycles"] > 0 and r["max"] >= r["p99.9"] >= r["p99"] >= 0
         # one round pooled alone is that round's own figure; two pooled lie within their rounds' figures
-        assert bench_stress.pooled(runs[:1]) == {"p99": runs[0]["p99"], "p99.9": runs[0]["p99.9"]}
+        alone = bench_stress.pooled(runs[:1])
+        assert (alone["p99"], alone["p99.9"]) == (runs[0]["p99"], runs[0]["p99.9"])
         both = bench_stress.pooled(runs)["p99.9"]
         assert min(r["p99.9"] for r in runs) - 0.1 <= both <= max(r["p99.9"] for r in runs) + 0.1   # to a bin
     assert results["on", 0][0]["modbus"] is not None and results["off", 0][0]["modbus"] is None
