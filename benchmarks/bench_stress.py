@@ -332,7 +332,7 @@ def table(results: dict, hog_counts: list[int]) -> list[str]:
 
 def _round_line(r: dict) -> str:
     end = r["state"] if not r["fault"] else f"fault: {r['fault']}"
-    extra = f"  pages {', '.join(r['rates'])} updates/s" if r["rates"] else ""
+    extra = f"  pages {', '.join(r['rates'])}" if r["rates"] else ""   # each the page's own readout, e.g. '26 updates/s'
     if r["modbus"]:
         reads, failed, error = r["modbus"]
         extra += f"  modbus {reads} reads, {failed} failed" + (f" ({error})" if failed else "")
