@@ -1,8 +1,9 @@
 """One Modbus TCP FC23 exchange, side by side: the raw-socket floor, rtctl's client, pyModbusTCP's client.
 
 Loopback only (127.0.0.1).  Each server is its own process; this process is
-the client side.  Measured in one run, in interleaved blocks (so every
-variant sees the same host conditions), one FC23 request per exchange, the
+the client side.  Measured in one run, in interleaved blocks whose order
+rotates by one variant per block (so every variant sees the same host
+conditions and each position equally often), one FC23 request per exchange, the
 cp1h-cart register map (read 6 registers, write 4):
 
 (a) floor: a raw socket sends prebuilt FC23 request bytes and reads the
@@ -184,9 +185,13 @@ def run(exchanges: int, blocks: int) -> dict:
         for t in (transport, raw_transport):
             t.counts[:] = [0] * len(t.counts)
         times = {key: [] for key in loops}
-        for _ in range(blocks):
-            for key, (loop, _) in loops.items():
-                times[key] += loop(exchanges // blocks)
+        keys = list(loops)
+        for block in range(blocks):
+            # each block starts one variant later: the first variant on a server after the others' blocks pays for
+            # its pause (with a fixed order (d) always followed the raw-server variants: d/e 1.03-1.09 against
+            # 0.94-0.98 with (e) first, same tree)
+            for key in keys[block % len(keys):] + keys[:block % len(keys)]:
+                times[key] += loops[key][0](exchanges // blocks)
     finally:
         for close in closers:
             close()
