@@ -67,7 +67,7 @@ class TravelGuard(Block):
 
     __slots__ = ("name", "limit", "deceleration", "reaction_time", "speed_filter", "speed", "stop_position",
                  "tripped", "trip_position", "trip_speed", "command", "stopped", "_last", "_ramp",
-                 "_reach", "_half_inverse", "_low")
+                 "_reach", "_half_inverse")
 
     def __init__(self, limit: float, deceleration: float, *, reaction_time: float = 0.0,
                  speed_filter: float = 0.0, name: str = "") -> None:
@@ -80,7 +80,6 @@ class TravelGuard(Block):
         #: the stopping distance's two factors, s and s^2/m: v·reach + v·|v|·half_inverse
         self._reach = self.reaction_time + self.speed_filter
         self._half_inverse = 1.0 / (2.0 * self.deceleration)
-        self._low = -self.limit  # m
         self.reset()
 
     def reset(self) -> None:
@@ -122,22 +121,10 @@ class TravelGuard(Block):
             self.speed = v
         else:
             v = self.speed
-        # the stopping point, and the trip test on it and the position: moving toward +x the stopping point
-        # is at or beyond the position (v·|v| = v·v), so only the position's low side and the stopping
-        # point's high side can trip; toward -x the other two; at rest or NaN all four
-        if v > 0.0:
-            self.stop_position = stop = position + v * self._reach + v * v * self._half_inverse
-            if self._low < position and stop < self.limit:
-                return False
-        elif v < 0.0:
-            self.stop_position = stop = position + v * self._reach + v * -v * self._half_inverse
-            if position < self.limit and self._low < stop:
-                return False
-        else:
-            self.stop_position = stop = position + v * self._reach + v * abs(v) * self._half_inverse
-            limit = self.limit
-            if -limit < stop < limit and -limit < position < limit:
-                return False
+        self.stop_position = stop = position + v * self._reach + v * abs(v) * self._half_inverse
+        limit = self.limit
+        if -limit < stop < limit and -limit < position < limit:
+            return False
         self.tripped = True
         self.trip_position = position
         self.trip_speed = v

@@ -41,7 +41,7 @@ from rtctl.blocks.zoning import wrap_angle
 from rtctl.errors import ConfigError
 
 _POSITIVE = Range(0.0, low_open=True)
-_sin, _cos, _PI = math.sin, math.cos, math.pi
+_sin, _cos = math.sin, math.cos
 
 
 class FrequencyRung(Block):
@@ -62,8 +62,7 @@ class FrequencyRung(Block):
     """
 
     __slots__ = ("name", "nominal", "gravity", "excitation", "low", "high", "rls", "lags", "omega0_sq",
-                 "trusted", "_angle", "_position", "_angle_rate", "_position_rate", "_dt", "_scans",
-                 "_lowest", "_highest")
+                 "trusted", "_angle", "_position", "_angle_rate", "_position_rate", "_dt", "_scans")
 
     def __init__(self, nominal: float, gravity: float, filter_time: float, excitation: float,
                  bounds: tuple[float, float], name: str = "omega0") -> None:
@@ -74,8 +73,6 @@ class FrequencyRung(Block):
         self.low, self.high = (_POSITIVE.check(name, "bounds", b) for b in bounds)
         if not self.low < self.high:
             raise ConfigError(f"{name}: bounds expected (low, high) with low < high, found {tuple(bounds)!r}")
-        #: the bounds on the estimate, s⁻²
-        self._lowest, self._highest = self.low * self.nominal, self.high * self.nominal
         self.rls = LeastSquares(self.nominal, name=f"{name} least squares")
         #: phi's two lags, then y's two lags
         self.lags = tuple(FirstOrderLag(filter_time, name=f"{name} filter {i}") for i in range(4))
@@ -104,10 +101,7 @@ class FrequencyRung(Block):
             self._angle, self._position = angle, position
             return self.omega0_sq
         theta = self._angle
-        step = angle - theta
-        if not -_PI < step <= _PI:     # wrap_angle's own test, without its call on nearly every scan
-            step = wrap_angle(step)
-        angle_rate = step / h
+        angle_rate = wrap_angle(angle - theta) / h
         position_rate = (position - self._position) / h
         self._angle = angle
         self._position = position
@@ -116,7 +110,8 @@ class FrequencyRung(Block):
             self._angle_rate, self._position_rate, self._dt = angle_rate, position_rate, h
             return self.omega0_sq
         span = 0.5 * (h + self._dt)
-        phi = _sin(theta) - _cos(theta) * ((position_rate - self._position_rate) / span) / self.gravity
+        accel = (position_rate - self._position_rate) / span
+        phi = _sin(theta) - _cos(theta) * accel / self.gravity
         y = (angle_rate - self._angle_rate) / span
         self._angle_rate = angle_rate
         self._position_rate = position_rate
@@ -126,10 +121,11 @@ class FrequencyRung(Block):
         y = second_y.update(first_y.update(y, h), h)
         rls = self.rls
         estimate = rls.update(phi, y)
-        if rls.excitation >= self.excitation and self._lowest <= estimate <= self._highest:
+        nominal = self.nominal
+        if rls.excitation >= self.excitation and self.low * nominal <= estimate <= self.high * nominal:
             self.trusted = True
             self.omega0_sq = estimate
             return estimate
         self.trusted = False
-        self.omega0_sq = nominal = self.nominal
+        self.omega0_sq = nominal
         return nominal
