@@ -152,7 +152,7 @@ class PlantEmulator:
         self.commanded = commanded = tuple(raw_outputs)
         self.commands += 1
         if self.released:
-            self.command_log.append((time.monotonic() - self.released_at, *commanded))
+            self.command_log.append((self.now(), *commanded))
         if commanded == self._converted and self.u is self._pending:
             u = self._pending   # the same outputs again, the input they set still held: nothing to convert
         else:
