@@ -299,9 +299,10 @@ def table(results: dict, hog_counts: list[int]) -> list[str]:
              f"{'mode':<5}{'hogs':>5}{'rounds':>7}{'p99':>9}{'p99.9':>9}{'p99':>9}{'p99.9':>9}{'max':>10}"
              f"{'rounds p99.9':>17}{'> 50 us':>9}{'> 500 us':>9}{'overruns rt/host':>18}{'missed':>8}{'watchdog':>9}"
              f"{'steal ms':>10}"]
+    cells = {key: cell(runs) for key, runs in results.items()}
     for hog_count in hog_counts:
         for mode in MODES:
-            c = cell(results[mode, hog_count])
+            c = cells[mode, hog_count]
             spread = f"{c['round p99.9'][0]:.1f}-{c['round p99.9'][1]:.1f}"
             lines.append(f"{mode:<5}{hog_count:>5}{c['rounds']:>7}{c['p99']:>9.1f}{c['p99.9']:>9.1f}"
                          f"{c['pooled p99']:>9.1f}{c['pooled p99.9']:>9.1f}{c['max']:>10.1f}{spread:>17}"
@@ -309,7 +310,7 @@ def table(results: dict, hog_counts: list[int]) -> list[str]:
                          f"{c['runtime']:>10d}/{c['host']:<7d}{c['missed']:>8d}{c['watchdog']:>9d}"
                          f"{c['steal_ms']:>10.0f}")
     for hog_count in hog_counts:
-        on, off = cell(results["on", hog_count]), cell(results["off", hog_count])
+        on, off = cells["on", hog_count], cells["off", hog_count]
         ratios = {k: _ratio(on[k], off[k]) for k in ("pooled p99.9", "p99.9", "max")}
         met = not on["watchdog"] and ratios["pooled p99.9"] <= GOAL and ratios["max"] <= GOAL
         lines.append(f"{hog_count} hogs, on / off: p99.9 pooled {ratios['pooled p99.9']:.2f}x (worst round "
@@ -322,11 +323,11 @@ def table(results: dict, hog_counts: list[int]) -> list[str]:
             runs = results[mode, hog_count]
             odd, even = runs[0::2], runs[1::2]
             if even:
+                a, b = cell(odd), cell(even)
                 lines.append(f"A/A {mode} {hog_count} hogs, rounds 1,3,.. / 2,4,..: p99.9 pooled "
-                             f"{_ratio(pooled(odd)['p99.9'], pooled(even)['p99.9']):.2f}x, worst round "
-                             f"{_ratio(cell(odd)['p99.9'], cell(even)['p99.9']):.2f}x, max "
-                             f"{_ratio(cell(odd)['max'], cell(even)['max']):.2f}x, woke > {LATE_US[0]} us "
-                             f"{pooled(odd)['late'].get(LATE_US[0], -1)} / {pooled(even)['late'].get(LATE_US[0], -1)}")
+                             f"{_ratio(a['pooled p99.9'], b['pooled p99.9']):.2f}x, worst round "
+                             f"{_ratio(a['p99.9'], b['p99.9']):.2f}x, max {_ratio(a['max'], b['max']):.2f}x, "
+                             f"woke > {LATE_US[0]} us {a['late'].get(LATE_US[0], -1)} / {b['late'].get(LATE_US[0], -1)}")
     return lines
 
 
