@@ -143,7 +143,9 @@ class CTUD(_Counter):
         written once a scan, and each branch below is one (last, present) pair of it, so the worst case (an
         edge every scan, the one a benchmark times) makes one memory read, one memory write and at most
         three accesses to CV and its limit; whether CD was off is a lookup in a constant tuple (an indexed
-        tuple is cheaper here than ``& 1``).
+        tuple is cheaper here than ``& 1``).  A count works out the next CV first and stores it only when
+        it is within the limit (``CV + 1 <= PVmax`` is the standard's ``CV < PVmax``): no copy of CV kept
+        on the stack for a chained assignment.
         """
         if r or ld:
             # R (CV := 0) or else LD (CV := PV); the count inputs' edges are taken, not counted
@@ -155,31 +157,33 @@ class CTUD(_Counter):
                 edges = self._edges
                 self._edges = 3
                 if edges == 1:                    # only CU rose: count up
-                    cv = self.cv
-                    if cv < self.cv_max:
-                        self.cv = cv = cv + 1
-                    return cv >= self.preset_value
-                if edges == 2:                    # only CD rose: count down
-                    cv = self.cv
-                    if cv > self.cv_min:
-                        self.cv = cv = cv - 1
-                    return cv >= self.preset_value
-                return self.cv >= self.preset_value  # both rose (no count), or neither
+                    cv = self.cv + 1
+                    if cv <= self.cv_max:
+                        self.cv = cv
+                        return cv >= self.preset_value
+                elif edges == 2:                  # only CD rose: count down
+                    cv = self.cv - 1
+                    if cv >= self.cv_min:
+                        self.cv = cv
+                        return cv >= self.preset_value
+                return self.cv >= self.preset_value  # both rose (no count), neither, or CV at its limit
             if self._edges < 2:                   # CU rose: count up
                 self._edges = 2
-                cv = self.cv
-                if cv < self.cv_max:
-                    self.cv = cv = cv + 1
-                return cv >= self.preset_value
+                cv = self.cv + 1
+                if cv <= self.cv_max:
+                    self.cv = cv
+                    return cv >= self.preset_value
+                return self.cv >= self.preset_value  # CV at PVmax
             self._edges = 2
             return self.cv >= self.preset_value
         if cd:
             if (True, False, True, False)[self._edges]:  # CD was off (memory 0 or 2): it rose, count down
                 self._edges = 1
-                cv = self.cv
-                if cv > self.cv_min:
-                    self.cv = cv = cv - 1
-                return cv >= self.preset_value
+                cv = self.cv - 1
+                if cv >= self.cv_min:
+                    self.cv = cv
+                    return cv >= self.preset_value
+                return self.cv >= self.preset_value  # CV at PVmin
             self._edges = 1
             return self.cv >= self.preset_value
         self._edges = 0
