@@ -96,8 +96,8 @@ class Pid190(Block):
 
     __slots__ = ("name", "bumpless", "derivative_filter", "words", "mv", "mv_above", "mv_below",
                  "sampling_error", "executed", "executions", "active", "_pending", "_sv", "_kp", "_ti",
-                 "_td", "_tau", "_sign", "_weight", "_mv0", "_low", "_high", "_full", "_const_change",
-                 "_integral", "_pv_rate", "_sv_filter", "_acc", "_since", "_integral_on", "_derivative_on")
+                 "_td", "_tau", "_late", "_sign", "_weight", "_lag_weight", "_mv0", "_low", "_high", "_full",
+                 "_const_change", "_integral", "_pv_rate", "_sv_filter", "_acc", "_since", "_integral_on", "_derivative_on")
 
     def __init__(self, words: Pid190Words, *, bumpless: bool = False, derivative_filter: float = 0.0,
                  name: str = "PID(190)") -> None:
@@ -166,8 +166,12 @@ class Pid190(Block):
     def _load_all(self, w: Pid190Words) -> None:
         self._full = float(w.full_scale)
         self._tau = w.sampling_period_s
+        #: an execution this late (s, twice the sampling period) sets the sampling error flag
+        self._late = 2.0 * self._tau
         self._sign = 1.0 if w.operation == "reverse" else -1.0
+        #: the set value's weight in the 2-PID target and the weight of its lag, 1 - alpha and alpha (1)
         self._weight = 1.0 - w.alpha_value
+        self._lag_weight = 1.0 - self._weight
         self._mv0 = 0.5 * self._full if w.zero_deviation_mv == "50%" else 0.0
         if w.mv_limit_control:
             self._low, self._high = float(w.mv_lower_limit), float(w.mv_upper_limit)
@@ -230,7 +234,7 @@ class Pid190(Block):
                 self._acc = 0.0 if acc < 0.0 else acc
             h = since
             self._since = 0.0
-            self.sampling_error = h > 2.0 * tau
+            self.sampling_error = h > self._late
             if self._pending:
                 self._load_running(self.words, self._const_change)
                 self._pending = False
@@ -240,8 +244,7 @@ class Pid190(Block):
             lag = self._sv_filter.y
             if h > 0.0 and lag != sv:  # settled on SV, the lag stays there exactly: no update to run
                 lag = self._sv_filter.update(sv, h)
-            weight = self._weight
-            target = weight * sv + (1.0 - weight) * lag
+            target = self._weight * sv + self._lag_weight * lag
             error = self._sign * (target - pv)
             step = error * h / self._ti if h > 0.0 else 0.0
         else:
