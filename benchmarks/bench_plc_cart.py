@@ -41,11 +41,16 @@ from rtctl.scan.session import simulate
 
 
 def recorded_inputs(profile) -> list[tuple[float, float]]:
-    """(angle word, cart position m) per scan of a 20 s run of the default flow from hanging."""
+    """(angle word, cart position m) per scan of a 20 s run of the default flow from hanging, as plain floats.
+
+    The run's arrays hold numpy float64s (the cart positions); fed to a program they take CPython's generic,
+    slower float operations at every step they reach (the in-process figures were ~1.5x those of
+    ``--against``, whose workers have always read the inputs back from JSON as plain floats)."""
     result = simulate(profile, duration=20.0, initial=HANGING)
     channel = next(c for c in profile.io.inputs if c.name == "pendulum_angle")
     to_raw = ChannelScaling(channel.scaling, channel.name).to_raw
-    return [(to_raw(a), x) for a, x in zip(result.inputs["pendulum_angle"], result.inputs["cart_position"])]
+    return [(float(to_raw(a)), float(x))
+            for a, x in zip(result.inputs["pendulum_angle"], result.inputs["cart_position"])]
 
 
 def prepared(profile, controller: str):
