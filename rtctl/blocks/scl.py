@@ -128,13 +128,17 @@ def from_bcd(word: int) -> int:
     return int(text)
 
 
+#: 2**(bits - 1) for each word width ``bits`` 1..64, worked out once (the scan reads a word every cycle)
+_SIGN_BIT = (math.nan,) + tuple(float(1 << (bits - 1)) for bits in range(1, 65))
+
+
 def signed_word(word: float, bits: int = 16) -> float:
-    """Two's-complement reading of an unsigned ``bits``-wide word (0xF448 -> -3000 for 16 bits).
+    """Two's-complement reading of an unsigned ``bits``-wide word (0xF448 -> -3000 for 16 bits), bits 1..64.
 
     Values already negative, or below 2**(bits-1), are returned unchanged, so
     a transport that delivers signed numbers passes straight through.
     """
-    half = float(1 << (bits - 1))
+    half = _SIGN_BIT[bits]
     if word >= half:
         return word - 2.0 * half
     return word

@@ -48,6 +48,15 @@ def test_signed_word_two_complement():
     assert signed_word(0x800, bits=12) == -2048
 
 
+def test_signed_word_every_width():
+    for bits in range(1, 54):  # every word a float holds exactly (53-bit mantissa)
+        top = 1 << bits
+        assert signed_word(float(top // 2), bits) == -float(top // 2)  # the sign bit alone: the most negative
+        assert signed_word(float(top - 1), bits) == -1.0
+        assert signed_word(float(top // 2 - 1), bits) == float(top // 2 - 1)  # the largest positive, unchanged
+    assert signed_word(2.0 ** 63, 64) == -(2.0 ** 63)
+
+
 def test_bcd_variant_is_flagged_and_refused_for_pid():
     bcd = LinearScale(0, 0, 4095, 9999, bcd=True, name="angle (SCL(194))")
     assert not bcd.binary
