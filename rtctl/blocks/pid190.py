@@ -97,7 +97,8 @@ class Pid190(Block):
     __slots__ = ("name", "bumpless", "derivative_filter", "words", "mv", "mv_above", "mv_below",
                  "sampling_error", "executed", "executions", "active", "_pending", "_sv", "_kp", "_ti",
                  "_td", "_tau", "_late", "_sign", "_weight", "_lag_weight", "_mv0", "_low", "_high", "_full",
-                 "_const_change", "_integral", "_pv_rate", "_sv_filter", "_acc", "_since", "_integral_on", "_derivative_on")
+                 "_const_change", "_integral", "_pv_rate", "_sv_filter", "_acc", "_since", "_integral_on",
+                 "_derivative_on")
 
     def __init__(self, words: Pid190Words, *, bumpless: bool = False, derivative_filter: float = 0.0,
                  name: str = "PID(190)") -> None:
@@ -169,7 +170,7 @@ class Pid190(Block):
         #: an execution this late (s, twice the sampling period) sets the sampling error flag
         self._late = 2.0 * self._tau
         self._sign = 1.0 if w.operation == "reverse" else -1.0
-        #: the set value's weight in the 2-PID target and the weight of its lag, 1 - alpha and alpha (1)
+        #: the weights of the set value and of its lag in the 2-PID target: 1 - alpha, and 1 minus that (1)
         self._weight = 1.0 - w.alpha_value
         self._lag_weight = 1.0 - self._weight
         self._mv0 = 0.5 * self._full if w.zero_deviation_mv == "50%" else 0.0
