@@ -27,12 +27,13 @@ INVERTED = 1
 REGION_NAMES = ("pendulum", "inverted")
 
 _PI = math.pi
+_MINUS_PI = -math.pi  # a constant: ``-_PI`` in the test below made a new float at every call
 _TWO_PI = 2.0 * math.pi
 
 
 def wrap_angle(theta: float) -> float:
     """``theta`` wrapped to (-π, π], rad."""
-    if -_PI < theta <= _PI:
+    if _MINUS_PI < theta <= _PI:
         return theta
     theta = math.fmod(theta + _PI, _TWO_PI)
     if theta <= 0.0:
