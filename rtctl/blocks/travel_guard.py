@@ -38,6 +38,7 @@ from __future__ import annotations
 import math
 
 from rtctl.blocks.block import TIME, Block, Range
+from rtctl.blocks.filters import FirstOrderLag
 from rtctl.blocks.ramps import Ramp
 
 #: the fault a program returns once the guard has braked the axis to a stop
@@ -67,7 +68,7 @@ class TravelGuard(Block):
 
     __slots__ = ("name", "limit", "deceleration", "reaction_time", "speed_filter", "speed", "stop_position",
                  "tripped", "trip_position", "trip_speed", "command", "stopped", "_last", "_ramp",
-                 "_reach", "_half_inverse")
+                 "_speed_lag", "_reach", "_half_inverse")
 
     def __init__(self, limit: float, deceleration: float, *, reaction_time: float = 0.0,
                  speed_filter: float = 0.0, name: str = "") -> None:
@@ -77,6 +78,7 @@ class TravelGuard(Block):
         self.reaction_time = TIME.check(self.name, "reaction_time", reaction_time)
         self.speed_filter = TIME.check(self.name, "speed_filter", speed_filter)
         self._ramp = Ramp(self.deceleration, name=f"{self.name} braking ramp")
+        self._speed_lag = FirstOrderLag(self.speed_filter, name=f"{self.name} speed filter")
         #: the stopping distance's two factors, s and s^2/m: v·reach + v·|v|·half_inverse
         self._reach = self.reaction_time + self.speed_filter
         self._half_inverse = 1.0 / (2.0 * self.deceleration)
@@ -86,6 +88,7 @@ class TravelGuard(Block):
         """Clear the trip and the speed estimate (the next scan is a first scan)."""
         #: speed estimate, m/s; where the axis would stop braking now, m
         self.speed = 0.0
+        self._speed_lag.reset(0.0)
         self.stop_position = 0.0
         self.tripped = False
         #: position and speed estimate at the trip, m and m/s
@@ -111,14 +114,7 @@ class TravelGuard(Block):
         last = self._last
         self._last = position
         if last == last and dt > 0.0:
-            raw = (position - last) / dt
-            lag = self.speed_filter
-            if lag == 0.0:
-                v = raw
-            else:
-                v = self.speed
-                v = v + (raw - v) * dt / (lag + dt)
-            self.speed = v
+            self.speed = v = self._speed_lag.update((position - last) / dt, dt)
         else:
             v = self.speed
         self.stop_position = stop = position + v * self._reach + v * abs(v) * self._half_inverse
