@@ -1,8 +1,9 @@
-"""``@record`` behaves as ``@dataclass(frozen=True)``: equality, hashing, repr, frozenness, with shared methods."""
+"""``@record`` behaves as ``@dataclass(frozen=True)``: equality, hashing, repr, frozenness, ``__init__``, with shared methods."""
 
 from __future__ import annotations
 
 import dataclasses
+import inspect
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -90,3 +91,46 @@ def test_the_schema_classes_share_one_compiled_eq_hash_and_repr():
         assert getattr(Profile, name).__code__ is getattr(LogConfig, name).__code__, name
     assert LogConfig() == LogConfig() and hash(LogConfig()) == hash(LogConfig())
     assert repr(LogConfig()).startswith("LogConfig(")
+
+
+def test_init_signature_and_docstring_are_those_of_the_frozen_dataclass():
+    def body() -> type:
+        class Undocumented:
+            a: int
+            b: str = "x"
+            items: list = field(default_factory=list)
+            doubled: int = field(default=0, init=False)
+            scale: float = field(default=1.0, kw_only=True)
+
+            def __post_init__(self):
+                object.__setattr__(self, "doubled", 2 * self.a)
+        return Undocumented
+    generated, shared = dataclass(frozen=True)(body()), record(body())
+    assert shared.__doc__ == generated.__doc__ and shared.__doc__.startswith("Undocumented(a: 'int', b: 'str' = 'x'")
+    assert inspect.signature(shared) == inspect.signature(generated)
+    made, before = shared(3, scale=2.0), generated(3, scale=2.0)
+    assert dataclasses.asdict(made) == dataclasses.asdict(before) == {"a": 3, "b": "x", "items": [], "doubled": 6,
+                                                                      "scale": 2.0}
+    assert made.items is not shared(3).items   # a new list from the factory for each instance
+    assert shared.__init__ is shared.__dict__["__init__"]   # the generated one has replaced the stand-in
+    for args, kwargs in [((), {}), ((1, "y", [], 4), {}), ((1,), {"doubled": 2})]:
+        with pytest.raises(TypeError) as refused:
+            shared(*args, **kwargs)
+        with pytest.raises(TypeError) as refused_before:
+            generated(*args, **kwargs)
+        assert str(refused.value) == str(refused_before.value)
+
+
+def test_a_record_keeps_its_own_init_and_refuses_a_dataclass_base_or_its_own_setattr():
+    @record
+    class Own:
+        a: int = 0
+
+        def __init__(self, doubled):
+            object.__setattr__(self, "a", doubled // 2)
+
+    assert Own(8).a == 4
+    with pytest.raises(TypeError, match="derives from a dataclass"):
+        record(type("Derived", (LogConfig,), {}))
+    with pytest.raises(TypeError, match="Cannot overwrite attribute __setattr__ in class Settable"):
+        record(type("Settable", (), {"__setattr__": object.__setattr__}))
