@@ -47,8 +47,8 @@ def available() -> dict[str, tuple[str, str]]:
     return {name: entry for name, entry in COMMANDS.items() if importlib.util.find_spec(entry[0]) is not None}
 
 
-def build_parser(command: str | None) -> OneLineParser:
-    commands = available()
+def build_parser(command: str | None, commands: dict[str, tuple[str, str]]) -> OneLineParser:
+    """The parser of ``rtctl`` over ``commands`` (:func:`available`), with ``command``'s options when it is one."""
     width = max(len(name) for name in commands)
     listing = "\n".join(f"  {name:<{width}}  {text}" for name, (_, text) in commands.items())
     parser = OneLineParser(prog="rtctl", formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -67,9 +67,10 @@ def build_parser(command: str | None) -> OneLineParser:
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     command = next((a for a in argv if not a.startswith("-")), None)
-    parser = build_parser(command)
-    if command is not None and command not in available():
-        parser.error(f"unknown command {command!r}; commands: {', '.join(available())}")
+    commands = available()
+    parser = build_parser(command, commands)
+    if command is not None and command not in commands:
+        parser.error(f"unknown command {command!r}; commands: {', '.join(commands)}")
     args = parser.parse_args(argv)
     if args.command is None:
         parser.print_help()

@@ -27,13 +27,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import ClassVar
 
 from rtctl.errors import ConfigError
+from rtctl.profile.record import record
 
 
-@dataclass(frozen=True)
+@record
 class Range:
     """The values a parameter or a retained state accepts.
 

@@ -134,6 +134,9 @@ class _BoundedLoader(Composer, _Parser, Resolver):
 
 
 _CONSTRUCTOR = yaml.constructor.SafeConstructor()
+#: tag -> the safe constructor's function for that plain scalar, called directly: ``construct_object`` would
+#: also keep every node and its value in the shared constructor's ``constructed_objects``, for good
+_SCALAR_CONSTRUCTORS = {tag: yaml.constructor.SafeConstructor.yaml_constructors[tag] for tag in _SCALAR_TAGS}
 
 
 class _Builder:
@@ -169,10 +172,11 @@ class _Builder:
             return [self.build(v, keypath + (i,), depth + 1) for i, v in enumerate(node.value)]
         if node.tag == _TIMESTAMP_TAG:
             return node.value  # an unquoted date in a description: its text
-        if node.tag not in _SCALAR_TAGS:
+        construct = _SCALAR_CONSTRUCTORS.get(node.tag)
+        if construct is None:
             raise self.fail(node, keypath, "a plain value (string, number, true/false, null)", f"tag {node.tag!r}")
         try:
-            return _CONSTRUCTOR.construct_object(node)
+            return construct(_CONSTRUCTOR, node)
         except (yaml.YAMLError, ValueError, OverflowError) as exc:
             raise self.fail(node, keypath, "a readable value", f"{node.value!r} ({exc})") from None
 

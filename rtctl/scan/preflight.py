@@ -26,6 +26,7 @@ import numpy as np
 
 from rtctl.control.program import Program
 from rtctl.errors import ConfigError, DesignError
+from rtctl.profile.record import record
 from rtctl.profile.schema import Profile
 from rtctl.scaling.linear import InputStage, OutputStage
 from rtctl.scan.runtime import build_program, build_transport, new_image
@@ -35,7 +36,7 @@ from rtctl.transports.base import Transport
 _WEIGHT_FIELDS = ("Q", "R", "gain", "state_weights", "input_weight", "output_weights", "slack_weight")
 
 
-@dataclasses.dataclass
+@record
 class Checked:
     """What passed: the program that will run (built, designed) and the transport (built, not open)."""
 

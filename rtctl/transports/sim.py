@@ -23,15 +23,14 @@ change with the link settings.
 
 from __future__ import annotations
 
-import random
 import time
 from collections import deque
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 from rtctl.plant import build, require
 from rtctl.errors import ConfigError
 from rtctl.plant.disturbances import DisturbanceSet
+from rtctl.profile.record import record
 from rtctl.profile.schema import Disturbance, Profile
 from rtctl.scaling.linear import ChannelScaling
 from rtctl.transports.base import Status, Transport
@@ -39,7 +38,7 @@ from rtctl.transports.base import Status, Transport
 _OK = Status.OK
 
 
-@dataclass(frozen=True)
+@record
 class LinkImpairment:
     """A slow, jittery or lossy simulated link.
 
@@ -111,7 +110,9 @@ class SimTransport(Transport):
         self._actuator = tuple(
             (i, self.model.input_names.index(c.source), ChannelScaling(c.scaling, c.name).to_eng)
             for i, c in enumerate(io.outputs))
-        self._rng = random.Random(profile.plant.seed if seed is None else seed)
+        if self._noisy or link is not None:
+            import random   # the sensor noise's and the link's generators: a noiseless, unimpaired link draws none
+        self._rng = random.Random(profile.plant.seed if seed is None else seed) if self._noisy else None
         self.profile = profile
         #: raw outputs as last written (what a drive would be holding)
         self.last_written = [0.0] * len(io.outputs)
