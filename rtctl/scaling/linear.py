@@ -57,7 +57,9 @@ class ChannelScaling:
         if self.clamp:
             raw = self._low if raw < self._low else self._high if raw > self._high else raw
         if self.round:
-            raw = float(int(raw + 0.5)) if raw >= 0.0 else -float(int(-raw + 0.5))
+            # float floor division is exact: float(int(raw + 0.5)) without its two calls (a NaN stays NaN for
+            # the executor's non-finite check, +-inf turns NaN, where int() raised)
+            raw = (raw + 0.5) // 1.0 if raw >= 0.0 else -((-raw + 0.5) // 1.0)
         return raw
 
     @property

@@ -54,7 +54,7 @@ from rtctl.profile.schema import FaultPolicy, Realtime, Watchdog
 from rtctl.scaling.linear import InputStage, OutputStage
 from rtctl.scan import rt
 from rtctl.scan.lifecycle import CycleStatus, Mailbox, State
-from rtctl.scan.stats import ScanStats, StealMeter
+from rtctl.scan.stats import PROGRAM_BATCH, ScanStats, StealMeter
 from rtctl.transports.base import Status, Transport
 
 _perf_ns = time.perf_counter_ns
@@ -62,6 +62,7 @@ _thread_ns = time.thread_time_ns
 _RECONNECTABLE = (Status.DISCONNECTED, Status.NOT_OPEN)
 _NON_FINITE = Status.NON_FINITE
 _INF = float("inf")
+_NEVER = 1 << 63  # ns: later than any clock reading
 _OK, _HELD, _SAFE = CycleStatus.OK, CycleStatus.HELD, CycleStatus.SAFE
 #: fault reason prefix when the program writes NaN or +-inf
 NON_FINITE_OUTPUT = "non-finite program output"
@@ -187,7 +188,8 @@ class Executor:
         raw_inputs, inputs, outputs, raw_outputs = image.raw_inputs, image.inputs, image.outputs, image.raw_outputs
         applied = self.applied
         scale_inputs, limit_outputs = self.input_stage.apply, self.output_stage.apply
-        keepers = self.housekeepers
+        # bound once: a housekeeper may choose its on_cycle in start() (the recorders, the hand-off), not later
+        on_cycles = tuple(keeper.on_cycle for keeper in self.housekeepers)
         hold_cycles, fault_cycles = self.fault_policy.hold_cycles, self.fault_policy.fault_cycles
         sensitivity = self.watchdog.sensitivity
         hard_limit_ns = int(self.watchdog.hard_limit * 1e9)
@@ -195,14 +197,19 @@ class Executor:
         safe = self.output_stage.safe
         duration_ns, max_cycles = self.duration_ns, self.max_cycles
         steal = self._steal if self._steal is not None and self._steal.available else None
-        add_program, mail_pending = stats.program.add, self.mailbox.pending
-        # on the simulated clock only the program's compute time is real (ScanStats): no CPU clock read per cycle
+        # Mailbox.pending() without its call each cycle: both stay the same objects for the whole run
+        waiting, ramps = self.mailbox.waiting, self.mailbox.ramps
+        # on the simulated clock only the program's compute time is real (ScanStats): no CPU clock read per cycle,
+        # and the program times are counted in batches (ScanStats), a wall clock's one by one as they come
         wall = not clock.simulated
+        program_times = stats.program_times
+        add_program = stats.program.add if wall else program_times.append
         cpu_start = program_ns = 0
 
         t0 = clock.now_ns()
         slot = 0
         release = t0
+        stop_ns = t0 + duration_ns if duration_ns is not None else _NEVER  # the first wake-up time that stops
         previous_wake = t0 - period_ns
         consecutive_overruns = 0
         bad_cycles = 0
@@ -216,7 +223,7 @@ class Executor:
         while True:
             wake = clock.sleep_until_ns(release)
             self.last_latency_ns = wake - release
-            if duration_ns is not None and wake - t0 >= duration_ns:
+            if wake >= stop_ns:
                 self.stop_reason = "duration reached"
                 self.t = (wake - t0) * 1e-9  # the safe outputs are written at the stop
                 break
@@ -232,8 +239,9 @@ class Executor:
                 if not status:
                     # 2. scale to engineering units
                     scale_inputs(raw_inputs, inputs)
-                    check = sum(raw_inputs, sum(inputs))
-                    # check - check is NaN when a value is NaN or +-inf (or the sum overflows: then look closer)
+                    check = sum(raw_inputs, sum(inputs, 0.0))
+                    # check - check is NaN when a value is NaN or +-inf (or the sum overflows: then look closer);
+                    # a float start keeps sum() on its float loop (from the int 0 it adds object by object)
                     if check - check and (_non_finite(raw_inputs) or _non_finite(inputs)):
                         status = _NON_FINITE
                 if not status:
@@ -246,7 +254,7 @@ class Executor:
                         self._fault(t, reason)
                         self.fault_inputs_read = True
                         break
-                    check = sum(outputs)
+                    check = sum(outputs, 0.0)
                     if check - check and _non_finite(outputs):
                         self._fault(t, _non_finite_output(image))
                         self.fault_inputs_read = True
@@ -288,9 +296,9 @@ class Executor:
                     reconnect_at = t + backoff
             else:
                 bad_cycles = 0
-            for keeper in keepers:
-                keeper.on_cycle(self.cycle, t, image, program)
-            if mail_pending():
+            for on_cycle in on_cycles:
+                on_cycle(self.cycle, t, image, program)
+            if waiting or ramps:
                 self.mailbox.drain(self.cycle, program.set_parameter, program.parameters, dt)
             self.cycle += 1
 
@@ -305,6 +313,8 @@ class Executor:
             else:  # the program's real time stands for the cycle's CPU time when an overrun is classified
                 cpu = program_ns
                 program_ns = 0
+                if len(program_times) >= PROGRAM_BATCH:
+                    stats.count_program_times()
             stats.cycles += 1
 
             if steal is not None:

@@ -83,7 +83,8 @@ class Mailbox:
 
     def __init__(self, max_steps: Mapping[str, MaxStep] | None = None) -> None:
         self.max_steps = dict(max_steps or {})
-        self._queue: deque[ParameterChange] = deque()
+        #: the groups posted and not yet applied, oldest first (the executor tests it, and ``ramps``, each cycle)
+        self.waiting: deque[ParameterChange] = deque()
         #: parameters ramping to a written target: name -> (its Ramp, the target, SI)
         self.ramps: dict[str, tuple[Ramp, float]] = {}
         #: groups applied (the scan's only note that a new parameter set exists) and refused
@@ -94,7 +95,7 @@ class Mailbox:
 
     def post(self, changes: tuple[tuple[str, float], ...]) -> ParameterChange:
         request = ParameterChange(tuple(changes))
-        self._queue.append(request)
+        self.waiting.append(request)
         return request
 
     def report(self, request: ParameterChange) -> None:
@@ -108,8 +109,11 @@ class Mailbox:
                 listener(request)
 
     def pending(self) -> bool:
-        """True when a group waits or a parameter is ramping (the executor then calls :meth:`drain`)."""
-        return bool(self._queue) or bool(self.ramps)
+        """True when a group waits or a parameter is ramping (then :meth:`drain`).
+
+        The executor tests ``waiting`` and ``ramps`` itself each cycle, without this call.
+        """
+        return bool(self.waiting) or bool(self.ramps)
 
     def drain(self, cycle: int, set_parameter: Callable[[str, float], None],
               current: Callable[[], dict[str, float]], dt: float = 0.0) -> None:
@@ -122,8 +126,8 @@ class Mailbox:
             set_parameter(name, value)
             if value == target:
                 del self.ramps[name]
-        while self._queue:
-            request = self._queue.popleft()
+        while self.waiting:
+            request = self.waiting.popleft()
             before = current()
             done: list[str] = []
             ramps: dict[str, tuple[Ramp, float]] = {}

@@ -20,7 +20,9 @@ import gc
 import os
 import time
 from array import array
-from itertools import compress, islice
+from collections import Counter
+from itertools import compress, islice, repeat
+from operator import floordiv, sub
 
 FINE_NS = 100
 FINE_BINS = 100_000          # 100 ns x 100_000 = a 10 ms window
@@ -29,6 +31,7 @@ COARSE_NS = 100_000
 COARSE_BINS = 100_000        # 100 µs x 100_000 = 10 s
 PERCENTILES = (50.0, 99.0, 99.9)
 RECENT = 1024                # ring of the latest wake-up latencies, for the live status
+PROGRAM_BATCH = 4096         # program times the simulated clock's executor holds before it counts them
 
 
 class Histogram:
@@ -79,6 +82,34 @@ class Histogram:
             self.minimum = value_ns
         if value_ns > self.maximum:
             self.maximum = value_ns
+
+    def add_all(self, values_ns) -> None:
+        """:meth:`add` each of ``values_ns`` (ints, ns, e.g. an ``array('q')``), in C loops where it can.
+
+        When every value lies in the 100 ns window (after the first, which allocates the bins), one
+        ``Counter`` pass over the bin indices, ``sum``, ``min`` and ``max`` do
+        the work of a Python call per value; otherwise the values go one by one.
+        The result is the one :meth:`add` would give value by value.
+        """
+        if not values_ns:
+            return
+        if self.fine is None:  # the first value allocates the bins
+            self.add(values_ns[0])
+            values_ns = values_ns[1:]
+        low, high = min(values_ns, default=0), max(values_ns, default=0)
+        origin, fine = self.origin, self.fine
+        if low < origin or high - origin >= FINE_SPAN_NS:
+            for value in values_ns:
+                self.add(value)
+            return
+        for index, n in Counter(map(floordiv, map(sub, values_ns, repeat(origin)), repeat(FINE_NS))).items():
+            fine[index] += n
+        self.count += len(values_ns)
+        self.total += sum(values_ns)
+        if low < self.minimum:
+            self.minimum = low
+        if high > self.maximum:
+            self.maximum = high
 
     def _bins(self):
         """(count, low edge ns, width ns) of every bin that holds a value, in value order (off the scan: a generator).
@@ -205,6 +236,12 @@ class ScanStats:
     and reading the thread's CPU clock every cycle would cost more than the
     scan it measures; an overrun there (a simulated link's delay) is the
     runtime's own when the program step alone took longer than the period.
+    There the executor appends each cycle's program time to ``program_times``
+    (a C call, not :meth:`Histogram.add`'s Python one) and :meth:`count_program_times`
+    moves them into ``program`` (:meth:`Histogram.add_all`) every
+    :data:`PROGRAM_BATCH` cycles and whenever ``program`` is read, so no
+    reader sees it behind.  On that clock the statistics are read in the scan's
+    thread or while it waits (:mod:`rtctl.testing`), never beside a running scan.
 
     Overruns: a cycle that ends after the next release time.  It is the
     runtime's own (``overruns_runtime``) when the cycle's CPU time alone exceeds
@@ -240,7 +277,9 @@ class ScanStats:
         self.latency = Histogram()
         self.cycle = Histogram()
         self.cpu = Histogram()
-        self.program = Histogram()
+        self._program = Histogram()
+        #: program times (ns) not yet counted in ``program`` (see above)
+        self.program_times = array("q")
         #: the 100 ns window centred on the nominal period
         self.period = Histogram(origin_ns=period_ns - FINE_SPAN_NS // 2)
         self.gc = Histogram()
@@ -257,6 +296,18 @@ class ScanStats:
         #: CPU time the hypervisor took from this VM during the run, ms, all CPUs (None: not known)
         self.host_steal_ms: float | None = None
         self._gc_start = 0
+
+    @property
+    def program(self) -> Histogram:
+        """The program step's wall times, ``program_times`` counted in first."""
+        if self.program_times:
+            self.count_program_times()
+        return self._program
+
+    def count_program_times(self) -> None:
+        """Move the values of ``program_times`` into the ``program`` histogram."""
+        self._program.add_all(self.program_times)
+        del self.program_times[:]
 
     def add_latency(self, value_ns: int) -> None:
         self.latency.add(value_ns)
