@@ -36,7 +36,7 @@ from rtctl.profile.schema import Disturbance, Profile
 from rtctl.scaling.linear import ChannelScaling
 from rtctl.transports.base import Status, Transport
 
-_OK = Status.OK
+_OK, _TIMEOUT, _NOT_OPEN = Status.OK, Status.TIMEOUT, Status.NOT_OPEN
 
 
 @dataclass(frozen=True)
@@ -131,41 +131,71 @@ class SimTransport(Transport):
     def _close(self) -> None:
         pass
 
+    # The exchange is plain Python in this process, so the hooks do the contract's bookkeeping themselves
+    # (NOT_OPEN while closed, a count per Status) and are ``read`` and ``write`` too: one call per direction
+    # and scan, not Transport's public method and then the hook.  A subclass that extends a hook gets
+    # Transport's methods back around it (__init_subclass__), and the hooks leave the counting to them.
+    _counts_reads = True
+    _counts_writes = True
+
+    def __init_subclass__(cls, **kwargs) -> None:
+        super().__init_subclass__(**kwargs)
+        if "_read" in vars(cls):
+            cls.read, cls._counts_reads = Transport.read, False
+        if "_write" in vars(cls):
+            cls.write, cls._counts_writes = Transport.write, False
+
     def _read(self, t: float, raw_inputs: list[float]) -> Status:
-        if self.link is None:
-            self._integrate(t)
+        if not self.is_open:
+            status = _NOT_OPEN
         else:
-            self.advance(t)
-            lost = self._link_rng.random() < self.link.drop
-            self._delay = self.link.latency + self.link.jitter * self._link_rng.random()
-            if self._clock is not None:
-                self._clock.advance_ns(int(round(self._delay * 1e9)))
+            lost = False
+            if self.link is None:
+                self._integrate(t)
+            else:
+                self.advance(t)
+                lost = self._link_rng.random() < self.link.drop
+                self._delay = self.link.latency + self.link.jitter * self._link_rng.random()
+                if self._clock is not None:
+                    self._clock.advance_ns(int(round(self._delay * 1e9)))
             if lost:
-                return Status.TIMEOUT
-        measured = self.model.measure(self.x, self._driven)
-        for i, index, to_raw in self._exact:
-            raw_inputs[i] = to_raw(measured[index])
-        if self._noisy:
-            gauss = self._rng.gauss
-            for i, index, to_raw, noise in self._noisy:
-                raw_inputs[i] = to_raw(measured[index] + gauss(0.0, noise))
-        return _OK
+                status = _TIMEOUT
+            else:
+                measured = self.model.measure(self.x, self._driven)
+                for i, index, to_raw in self._exact:
+                    raw_inputs[i] = to_raw(measured[index])
+                if self._noisy:
+                    gauss = self._rng.gauss
+                    for i, index, to_raw, noise in self._noisy:
+                        raw_inputs[i] = to_raw(measured[index] + gauss(0.0, noise))
+                status = _OK
+        if self._counts_reads:
+            self.counts[status] += 1
+        return status
 
     def _write(self, t: float, raw_outputs: Sequence[float]) -> Status:
-        self.last_written[:] = raw_outputs
-        if self.link is not None:
-            values = list(self.inputs if not self._pending else self._pending[-1][1])
-            for i, index, to_eng in self._actuator:
-                values[index] = to_eng(raw_outputs[i])
-            arrival = t + self._delay
-            if self._pending:
-                arrival = max(arrival, self._pending[-1][0])
-            self._pending.append((arrival, values))
-            return Status.OK
-        inputs = self.inputs
-        for i, index, to_eng in self._actuator:
-            inputs[index] = to_eng(raw_outputs[i])
-        return _OK
+        if not self.is_open:
+            status = _NOT_OPEN
+        else:
+            self.last_written[:] = raw_outputs
+            if self.link is None:
+                inputs = self.inputs
+                for i, index, to_eng in self._actuator:
+                    inputs[index] = to_eng(raw_outputs[i])
+            else:
+                values = list(self.inputs if not self._pending else self._pending[-1][1])
+                for i, index, to_eng in self._actuator:
+                    values[index] = to_eng(raw_outputs[i])
+                arrival = t + self._delay
+                if self._pending:
+                    arrival = max(arrival, self._pending[-1][0])
+                self._pending.append((arrival, values))
+            status = _OK
+        if self._counts_writes:
+            self.counts[status] += 1
+        return status
+
+    read, write = _read, _write
 
     def advance(self, t: float) -> None:
         """Integrate the plant from its current time to ``t`` (s) with the held inputs.
@@ -216,14 +246,15 @@ class SimTransport(Transport):
         median of 50 periods.
         """
         probe = SimTransport(self.profile)
+        probe.open()
         period = self.profile.scan.period
         raw_in = [0.0] * len(self.input_names)
         raw_out = [0.0] * len(self.output_names)
         costs = []
         for k in range(1, 51):
             t0 = time.perf_counter()
-            probe._read(k * period, raw_in)
-            probe._write(k * period, raw_out)
+            probe.read(k * period, raw_in)
+            probe.write(k * period, raw_out)
             costs.append(time.perf_counter() - t0)
         import statistics   # its fractions and decimal: only the real-time feasibility check asks for this
 
