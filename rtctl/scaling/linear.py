@@ -72,13 +72,12 @@ class InputStage:
     """Scan step 2: raw inputs -> engineering inputs, channel by channel."""
 
     def __init__(self, channels: Sequence[Channel]) -> None:
-        self._to_eng = tuple(ChannelScaling(c.scaling, c.name).to_eng for c in channels)
-        self._indices = tuple(range(len(channels)))
+        #: (image index, conversion) of each channel
+        self._channels = tuple(enumerate(ChannelScaling(c.scaling, c.name).to_eng for c in channels))
 
     def apply(self, raw_inputs: list[float], inputs: list[float]) -> None:
-        to_eng = self._to_eng
-        for i in self._indices:
-            inputs[i] = to_eng[i](raw_inputs[i])
+        for i, to_eng in self._channels:
+            inputs[i] = to_eng(raw_inputs[i])
 
 
 class OutputStage:
@@ -98,26 +97,26 @@ class OutputStage:
             if low > high:
                 raise ConfigError(f"output channel {c.name!r}: limits [{low}, {high}] are reversed")
         self._limiters = tuple(_make_limiter(c) for c in channels)
-        self._indices = tuple(range(len(channels)))
         #: the safe values, clamped to the limits too (the loader already refuses one outside them)
         self.safe = tuple(_clamp(float(c.safe), low, high) for c, low, high in zip(channels, self._low, self._high))
         for c, value in zip(channels, self.safe):
             if value != value:
                 raise ConfigError(f"output channel {c.name!r}: safe value {c.safe!r} is not a number")
+        #: what apply needs of each channel, in one tuple: image index, limits, limiter, conversion, safe value
+        self._stages = tuple(zip(range(len(self.channels)), self._low, self._high, self._limiters, self._to_raw,
+                                 self.safe))
 
     def apply(self, t: float, dt: float, outputs: list[float], applied: list[float],
               raw_outputs: list[float]) -> None:
-        low, high, limiters, to_raw = self._low, self._high, self._limiters, self._to_raw
-        for i in self._indices:
+        for i, low, high, limiter, to_raw, safe in self._stages:
             value = outputs[i]
             if value != value:  # NaN (the executor faults on it first): the safe value
-                value = self.safe[i]
-            value = low[i] if value < low[i] else high[i] if value > high[i] else value
-            limiter = limiters[i]
+                value = safe
+            value = low if value < low else high if value > high else value
             if limiter is not None:
                 value = limiter.apply(t, dt, value)
             applied[i] = value
-            raw_outputs[i] = to_raw[i](value)
+            raw_outputs[i] = to_raw(value)
 
     def safe_raw(self) -> list[float]:
         """Raw values of the profile's safe outputs (zero volts, no pulses)."""
