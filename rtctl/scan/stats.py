@@ -86,17 +86,18 @@ class Histogram:
     def add_all(self, values_ns) -> None:
         """:meth:`add` each of ``values_ns`` (ints, ns, e.g. an ``array('q')``), in C loops where it can.
 
-        When every value lies in the 100 ns window (after the first, which allocates the bins), one
-        ``Counter`` pass over the bin indices, ``sum``, ``min`` and ``max`` do
-        the work of a Python call per value; otherwise the values go one by one.
-        The result is the one :meth:`add` would give value by value.
+        When every value lies in the 100 ns window (after the first value, which
+        allocates the bins), one ``Counter`` pass over the bin indices, ``sum``,
+        ``min`` and ``max`` do the work of a Python call per value; otherwise
+        the values go one by one.  The result is the one :meth:`add` gives
+        value by value.
         """
-        if not values_ns:
-            return
-        if self.fine is None:  # the first value allocates the bins
+        if values_ns and self.fine is None:  # the first value allocates the bins
             self.add(values_ns[0])
             values_ns = values_ns[1:]
-        low, high = min(values_ns, default=0), max(values_ns, default=0)
+        if not values_ns:
+            return
+        low, high = min(values_ns), max(values_ns)
         origin, fine = self.origin, self.fine
         if low < origin or high - origin >= FINE_SPAN_NS:
             for value in values_ns:

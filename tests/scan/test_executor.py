@@ -405,3 +405,31 @@ def test_histograms_a_run_leaves_empty_allocate_no_bins():
     with pytest.raises(TypeError):  # not a count of ns: refused as before, the bins kept
         stats.program.add(1.5)
     assert stats.program.count == 1 and Histogram().fine is None
+
+
+def test_program_times_counted_in_batches_equal_one_add_per_value():
+    import random
+    from array import array
+
+    from rtctl.scan.stats import FINE_SPAN_NS, PROGRAM_BATCH, Histogram
+
+    draw = random.Random(5)
+    for origin in (0, 950_000_000):
+        for batches in ([[1_500]], [[draw.randrange(FINE_SPAN_NS) for _ in range(300)] for _ in range(3)],
+                        [[-7, 2_000, 30_000_000_000], [], [draw.randrange(FINE_SPAN_NS) for _ in range(50)]]):
+            one_by_one, batched = Histogram(origin), Histogram(origin)
+            for values in batches:
+                for value in values:
+                    one_by_one.add(origin + value)
+                batched.add_all(array("q", [origin + value for value in values]))
+            assert ((batched.fine, batched.coarse, batched.count, batched.total, batched.minimum, batched.maximum)
+                    == (one_by_one.fine, one_by_one.coarse, one_by_one.count, one_by_one.total,
+                        one_by_one.minimum, one_by_one.maximum))
+    # the simulated clock's executor appends; whoever reads ``program`` sees every value so far
+    executor = make_executor(ScriptedProgram(), RecordingTransport(), SimulatedClock(), max_cycles=PROGRAM_BATCH + 7)
+    executor.transport.open()
+    executor.run()
+    stats = executor.stats
+    assert len(stats.program_times) == 7 and stats.program.count == PROGRAM_BATCH + 7 and not stats.program_times
+    executor.stats.program_times.extend((2_500, 2_600))   # appended after the last read: the summary counts them
+    assert stats.summary()["program"]["count"] == PROGRAM_BATCH + 9 and stats.program.maximum >= 2_600
