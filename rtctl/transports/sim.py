@@ -151,7 +151,17 @@ class SimTransport(Transport):
         else:
             lost = False
             if self.link is None:
-                self._integrate(t)
+                span = t - self.t
+                if 0.0 < span <= self.max_step and self.disturbances.empty:
+                    # the common case, a scan period within max_step on an undisturbed plant: _integrate's one
+                    # sub-step without its call (offsets stay 0.0; n = 1, so h = span, from self.t)
+                    driven, inputs, offsets = self._driven, self.inputs, self._offsets
+                    for j in self._input_indices:
+                        driven[j] = inputs[j] + offsets[j]
+                    self.x = self._step(self.t, self.x, driven, span)
+                    self.t = t
+                else:
+                    self._integrate(t)
             else:
                 self.advance(t)
                 lost = self._link_rng.random() < self.link.drop
@@ -223,11 +233,8 @@ class SimTransport(Transport):
         if disturbances.empty:  # offsets stay 0.0: the same sums, once for all sub-steps
             for j in self._input_indices:
                 driven[j] = inputs[j] + offsets[j]
-            if n == 1:  # a scan period within max_step: t0 + 0 * h is t0 (never -0.0)
-                x = step(t0, x, driven, h)
-            else:
-                for k in range(n):
-                    x = step(t0 + k * h, x, driven, h)
+            for k in range(n):
+                x = step(t0 + k * h, x, driven, h)
         else:
             for k in range(n):
                 tk = t0 + k * h
