@@ -1,7 +1,7 @@
 """Where trials run: worker processes on this machine, or a Dask cluster of any size.
 
 ``Engine()`` runs them on one worker process per core of this machine
-(:class:`rtctl.campaign.pool.ProcessPool`: forked from a fork server, one item
+(:class:`rtctl.campaign.pool.ProcessPool`: forked from this process, one item
 at a time each, no Dask: the model of ``multiprocessing.Pool``, measured
 against it in ``bench_campaign``); ``Engine(scheduler="tcp://HOST:8786")`` connects to a
 Dask cluster started with ``dask scheduler`` / ``dask worker`` (or
@@ -76,10 +76,9 @@ class Engine:
         self.close()
 
     def start(self) -> None:
-        """Start the worker processes' fork server (returns at once) or connect to the scheduler.
+        """Make the worker processes ready to fork (the trial runner imported here) or connect to the scheduler.
 
-        A no-op when inline or started.  Commands call it before they load the
-        spec, so that the fork server's imports overlap theirs.
+        A no-op when inline or started.
         """
         if self.inline or self.client is not None or self.pool is not None:
             return

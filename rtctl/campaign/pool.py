@@ -1,14 +1,20 @@
 """Worker processes on this machine for the campaign engine: items handed one by one, over each worker's pipe.
 
 What ``--workers N`` runs on (and ``rtctl tune``, ``rtctl sim``'s experiments)
-when no ``--scheduler`` is given.  The workers are forked from a
-``multiprocessing`` fork server that has imported the trial runner and read the
-plugin registry once (:data:`PRELOAD`, :mod:`rtctl.campaign.preload`), so a
-worker is ready in milliseconds, starts its first trial as a forked
-``multiprocessing.Pool`` worker does, and a killed one is replaced as fast;
-the fork server is started by :meth:`ProcessPool.start`, which returns at
-once, so its imports overlap the caller's own work (loading and expanding the
-spec).  The workers themselves are forked at the first item.
+when no ``--scheduler`` is given.  The workers are forked from the calling
+process, as a forked ``multiprocessing.Pool``'s are, at the first item (and a
+killed one's replacement at once): they start with everything the caller has
+imported and read, the trial runner and the plugin registry included
+(:meth:`ProcessPool.start` imports :mod:`rtctl.campaign.preload` here
+first), so a worker is ready in milliseconds.  Before, they were forked
+from a ``multiprocessing`` fork server, a fresh interpreter that imported the
+same modules again beside the command's own imports: ~0.3 s of CPU more before
+the first trial, on the same cores (docs/campaigns.md, "Fixed work").  Each
+worker closes its copies of the parent's ends of the pipes at once, so it sees
+its pipe close when the parent is gone, however it went.  The first workers are
+forked before the caller has started any thread (the campaign command imports
+pyarrow at its first Parquet part, after them); a replacement forked later may
+fork a process with threads, as ``multiprocessing.Pool`` replaces its workers.
 
 Each worker holds :data:`DEPTH` items at a time: the one it runs and the next,
 queued on its pipe, so it starts that one as soon as it has sent a result,
@@ -21,14 +27,12 @@ and an item that was running on a worker that died more than
 :data:`ALLOWED_FAILURES` times comes back as failed with a
 :class:`KilledWorker` (Dask's rule, its ``allowed-failures`` default).
 Workers ignore SIGINT: Ctrl-C at a terminal reaches the whole process group,
-and the process that owns the pool stops it (:meth:`ProcessPool.close`).  As
-with any ``multiprocessing`` start method but fork, a worker imports the
-calling script's ``__main__`` again, so a script that starts an engine needs
-the ``if __name__ == "__main__":`` guard (the ``rtctl`` command has it).
+and the process that owns the pool stops it (:meth:`ProcessPool.close`).
 """
 
 from __future__ import annotations
 
+import importlib
 import multiprocessing
 import pickle
 import signal
@@ -37,8 +41,6 @@ from collections.abc import Callable, Iterable, Iterator
 from multiprocessing.connection import Connection, wait
 from typing import Any
 
-#: modules the fork server imports once, so that every worker forked from it starts with them (and what they load)
-PRELOAD = ["rtctl.campaign.preload"]
 #: deaths of a worker an item may be on before it comes back failed (as Dask's ``allowed-failures``)
 ALLOWED_FAILURES = 3
 #: items a worker holds at a time: the one it runs and the next, queued on its pipe, so that it never waits for this
@@ -52,11 +54,18 @@ class KilledWorker(Exception):
     """An item was on a worker that died more than :data:`ALLOWED_FAILURES` times."""
 
 
-def _serve(conn: Connection, folders: list[str]) -> None:
-    """A worker: run each ``(function, item)`` received and send back ``(ok, result or exception)``."""
+def _serve(conn: Connection, folders: list[str], parent_ends: list[Connection]) -> None:
+    """A worker: run each ``(function, item)`` received and send back ``(ok, result or exception)``.
+
+    ``parent_ends`` are the parent's ends of the workers' pipes, this one's
+    included, inherited by the fork: closed first, so that only the parent
+    holds them and the pipe reads end when the parent goes.
+    """
     from rtctl import plugins
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    for end in parent_ends:
+        end.close()
     for folder in folders:
         plugins.add_shipped(folder, folder)
     while True:
@@ -86,9 +95,10 @@ def _serve(conn: Connection, folders: list[str]) -> None:
 class _Worker:
     """One worker process and the parent's end of its pipe."""
 
-    def __init__(self, context, folders: list[str]) -> None:
+    def __init__(self, context, folders: list[str], parent_ends: list[Connection]) -> None:
         self.conn, child = context.Pipe()
-        self.process = context.Process(target=_serve, args=(child, folders), daemon=True, name="rtctl-worker")
+        self.process = context.Process(target=_serve, args=(child, folders, [*parent_ends, self.conn]), daemon=True,
+                                       name="rtctl-worker")
         self.process.start()
         child.close()
 
@@ -117,16 +127,14 @@ class ProcessPool:
 
     def __init__(self, workers: int) -> None:
         self.workers = workers
-        self.context = multiprocessing.get_context("forkserver")
+        self.context = multiprocessing.get_context("fork")
         self.slots: list[_Worker | None] = [None] * workers
         self.folders: list[str] = []
 
     def start(self) -> None:
-        """Start the fork server and its imports in the background (returns at once)."""
-        from multiprocessing import forkserver
-
-        self.context.set_forkserver_preload(PRELOAD)
-        forkserver.ensure_running()
+        """Import the trial runner and read the plugin registry here (:mod:`rtctl.campaign.preload`), for the workers
+        to inherit (they are forked at the first item)."""
+        importlib.import_module("rtctl.campaign.preload")
 
     def worker(self, slot: int) -> _Worker:
         """The live worker of ``slot``, forked now if it has none or its process died."""
@@ -134,7 +142,8 @@ class ProcessPool:
         if worker is None or not worker.process.is_alive():
             if worker is not None:
                 worker.stop(graceful=False)
-            worker = self.slots[slot] = _Worker(self.context, self.folders)
+            ends = [other.conn for other in self.slots if other is not None and other is not worker]
+            worker = self.slots[slot] = _Worker(self.context, self.folders, ends)
         return worker
 
     def pids(self) -> dict[str, int]:

@@ -1,12 +1,11 @@
-"""What the worker processes' fork server loads once, so that every worker forked from it starts with it.
+"""What the process that owns the worker processes loads before it forks them, so that every worker starts with it.
 
-Imported by the fork server (:data:`rtctl.campaign.pool.PRELOAD`), not by a
-caller: the trial runner with everything it imports, and the plugin registry
-(the installed distributions' entry points, :func:`rtctl.plugins.available`).
-A worker of ``multiprocessing.Pool`` (fork) inherits both from its parent in
-the same way.
+Imported by :meth:`rtctl.campaign.pool.ProcessPool.start`: the trial runner
+with everything it imports, and the plugin registry (the installed
+distributions' entry points, :func:`rtctl.plugins.available`), as a worker of
+``multiprocessing.Pool`` (fork) inherits them from its parent.
 
-Without the registry here, each worker read it again at its first trial, and
+Without the registry read before the fork, each worker read it again at its first trial, and
 never from the on-disk cache (:mod:`rtctl.plugins.entry_points`): the cache is
 valid for one ``sys.path``, and a worker's is its parent's after the profile's
 folder joined it (the import root), so every worker parsed every installed
@@ -20,7 +19,7 @@ from __future__ import annotations
 from rtctl import plugins
 from rtctl.campaign import runner
 
-__all__ = ["runner"]                # imported to be inherited by every worker forked from here
+__all__ = ["runner"]                # imported to be inherited by every worker forked after it
 
 try:
     plugins.available("plant")      # reads the registry of every kind in one pass (then cached in this process)

@@ -50,9 +50,6 @@ def main(args: argparse.Namespace) -> int:
     if args.trials is not None and args.trials < 1:
         raise ConfigError(f"--trials: expected >= 1, found {args.trials}")
     engine = Engine(scheduler=args.scheduler, workers=args.workers, inline=args.inline)
-    if not args.scheduler:
-        engine.start()      # the worker processes' fork server imports while this process imports and loads the spec
-
     from rtctl.campaign import summary
     from rtctl.campaign.execute import default_output, run_campaign
     from rtctl.campaign.results import check_results_path, read_results

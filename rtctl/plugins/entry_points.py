@@ -6,8 +6,8 @@ Raspberry Pi that is a noticeable part of ``rtctl run``'s start-up.  So the
 result is kept in a small JSON file (``$RTCTL_CACHE_DIR``, else
 ``$XDG_CACHE_HOME/rtctl``, else ``~/.cache/rtctl``; one per interpreter and
 search path, so that processes with different paths do not overwrite each
-other's: a command, its campaign workers' fork server, a worker whose path has
-the profile's folder), valid while the search path and the modification time of each of its folders
+other's: a command and a campaign worker whose path has the profile's
+folder), valid while the search path and the modification time of each of its folders
 are unchanged (installing, upgrading or removing a package changes its
 folder) and each contributing distribution's ``entry_points.txt`` is
 unchanged.  Otherwise the distributions are read again and the file

@@ -226,3 +226,42 @@ def test_results_arrive_on_the_engines_own_client_while_a_newer_clients_loop_is_
         done.set()
     assert results == [1, 2, 3]
     assert came_while_held
+
+
+OWNER = """
+import sys, time
+from rtctl.campaign.pool import ProcessPool
+pool = ProcessPool(2)
+pool.start()
+print(*pool.pids().values(), flush=True)
+time.sleep(600)
+"""
+
+
+def gone(pid: int) -> bool:
+    """The process has exited (no such process, or a zombie nobody reaped yet)."""
+    try:
+        with open(f"/proc/{pid}/stat") as handle:
+            return handle.read().rsplit(")", 1)[1].split()[0] == "Z"
+    except FileNotFoundError:
+        return True
+
+
+def test_workers_exit_when_the_process_that_forked_them_is_killed():
+    """Forked from their owner, each worker closes its inherited copies of the owner's pipe ends, so its pipe
+    closes when the owner dies, SIGKILL included: without that it waited on the pipe for ever."""
+    import subprocess
+    import sys
+    import time
+
+    owner = subprocess.Popen([sys.executable, "-c", OWNER], stdout=subprocess.PIPE, text=True)
+    try:
+        workers = [int(pid) for pid in owner.stdout.readline().split()]
+        assert len(workers) == 2 and all(owner.pid != pid for pid in workers)
+    finally:
+        owner.kill()
+        owner.wait()
+    deadline = time.monotonic() + 30.0
+    while not all(gone(pid) for pid in workers) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert all(gone(pid) for pid in workers)
