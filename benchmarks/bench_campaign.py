@@ -9,7 +9,10 @@ print the summary, with ``--no-figures``):
 1. ``rtctl campaign SPEC --inline``: the single-process loop (the speed-ups' baseline);
 2. ``pool``: ``multiprocessing.Pool(workers).map(run_trial, trials)`` over the
    same expanded trials, default start method (fork here), rows kept in memory
-   only: the goal's baseline;
+   only (pickled to a file for the check): the goal's baseline;
+   ``pool-parquet``: the same, then the rows written as the campaign's results
+   (one Parquet part, with ``rtctl.campaign.results.ResultsWriter``): the
+   results the command writes, without its progress bar and summary;
 3. ``rtctl campaign SPEC --workers W``: the engine's worker processes;
 4. ``rtctl campaign SPEC --scheduler ADDR``: a ``dask scheduler`` + two
    ``dask worker`` processes on 127.0.0.1, started once before the rounds
@@ -18,7 +21,10 @@ print the summary, with ``--no-figures``):
    another source tree (``git archive main | tar -x -C DIR`` and its
    ``rtctl.egg-info``: before the worker processes, a Dask LocalCluster).
 
-Rounds run every variant once in rotating order, so that load from other jobs
+Every variant runs once on a one-trial campaign before the rounds (byte code
+written, each search path's entry-point cache filled, as after an install;
+``PYTHONDONTWRITEBYTECODE`` is dropped, as in ``bench_startup``).  Rounds run
+every variant once in rotating order, so that load from other jobs
 drifts over all alike; the median of the rounds is compared.  Every variant's
 rows must be those of the inline run (timings aside), in every round.  Also
 reported: the simulated work per trial in each (``sim_s``: how fast a trial
@@ -78,16 +84,29 @@ def matches(reference: list[dict], rows: list[dict]) -> bool:
 
 
 def pool_run(spec: str, workers: int, rows_file: str) -> None:
-    """The baseline, in its own interpreter: ``multiprocessing.Pool(workers).map(run_trial, trials)``."""
+    """The baseline, in its own interpreter: ``multiprocessing.Pool(workers).map(run_trial, trials)``.
+
+    ``rows_file`` ``*.pickle``: the rows pickled; ``*.parquet``: written as the campaign's results (one part).
+    """
     import multiprocessing
 
     from rtctl.campaign.runner import run_trial
     from rtctl.campaign.spec import load_campaign
     from rtctl.campaign.trials import expand
 
-    trials = list(expand(load_campaign(spec)))
+    campaign = load_campaign(spec)
+    trials = list(expand(campaign))
     with multiprocessing.Pool(workers) as pool:
         rows = pool.map(run_trial, trials)
+    if rows_file.endswith(".parquet"):
+        from rtctl.campaign.execute import columns_of
+        from rtctl.campaign.results import ResultsWriter
+
+        writer = ResultsWriter(rows_file, columns_of(campaign), flush_rows=len(rows), flush_seconds=math.inf)
+        for row in rows:
+            writer.add(row)
+        writer.close()
+        return
     with open(rows_file, "wb") as handle:
         pickle.dump(rows, handle)
 
@@ -184,15 +203,18 @@ def cold_setup() -> float:
 def variants(spec: str, work: str, workers: int, scheduler: str, tree: str | None):
     """name -> (label, argv for round r, environment, results path for round r)."""
     env = dict(os.environ)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)    # byte code as an install has it (the warm-up run writes it)
     command = [sys.executable, "-m", "rtctl", "campaign", spec, "--no-figures", "--output"]
     out = {name: (lambda r, name=name: os.path.join(work, f"{name}-{r}.parquet"))
-           for name in ("inline", "workers", "dask", "tree")}
+           for name in ("inline", "pool-parquet", "workers", "dask", "tree")}
+    pool = [sys.executable, "-m", "benchmarks.bench_campaign", "--pool-run", spec, "--workers", str(workers), "--rows"]
     table = {
         "inline": ("rtctl campaign --inline (1 process)", lambda r: [*command, out["inline"](r), "--inline"], env,
                    out["inline"]),
-        "pool": (f"multiprocessing.Pool({workers}).map", lambda r: [
-            sys.executable, "-m", "benchmarks.bench_campaign", "--pool-run", spec, "--workers", str(workers),
-            "--rows", os.path.join(work, f"pool-{r}.pickle")], env, lambda r: os.path.join(work, f"pool-{r}.pickle")),
+        "pool": (f"multiprocessing.Pool({workers}).map", lambda r: [*pool, os.path.join(work, f"pool-{r}.pickle")],
+                 env, lambda r: os.path.join(work, f"pool-{r}.pickle")),
+        "pool-parquet": (f"Pool({workers}).map + Parquet results", lambda r: [*pool, out["pool-parquet"](r)], env,
+                         out["pool-parquet"]),
         "workers": (f"rtctl campaign --workers {workers}", lambda r: [*command, out["workers"](r), "--workers",
                                                                      str(workers)], env, out["workers"]),
         "dask": ("rtctl campaign --scheduler (2 dask workers)", lambda r: [*command, out["dask"](r), "--scheduler",
@@ -229,6 +251,9 @@ def main() -> int:
         spec = os.path.join(work, "bench.yaml")
         with open(spec, "w") as handle:
             handle.write(SPEC.format(duration=args.duration, trials=args.trials))
+        warm = os.path.join(work, "warm.yaml")
+        with open(warm, "w") as handle:
+            handle.write(SPEC.format(duration=0.5, trials=1))
         if args.worker_threads:
             for name, cpu in beside_the_trial(spec, args.trials, args.rounds).items():
                 thread = statistics.median(a for a, _ in cpu)
@@ -244,6 +269,8 @@ def main() -> int:
         t0 = time.perf_counter()
         with loopback_cluster(2, log) as scheduler:
             start_dask = time.perf_counter() - t0
+            for _, argv, env, _ in variants(warm, work, args.workers, scheduler, args.baseline_tree).values():
+                seconds_to_exit(argv("warm"), here, env, "bench_campaign")       # byte code, entry-point caches
             table = variants(spec, work, args.workers, scheduler, args.baseline_tree)
             names = list(table)
             walls = {name: [] for name in names}
@@ -275,12 +302,13 @@ def main() -> int:
     print(f"what the machine gives now: {cores} bare processes on a pure-Python loop run "
           f"{ceilings[0]:.2f}x / {ceilings[1]:.2f}x faster than one (before / after); that is the ceiling "
           f"of any engine here")
-    print(f"{'variant (median of rounds)':<46}{'wall s':>8}{'vs inline':>11}{'pool/this':>11}{'sim s/trial':>13}"
-          f"   all rounds, wall s")
+    print(f"{'variant (median of rounds)':<46}{'wall s':>8}{'vs inline':>11}{'pool/this':>11}{'pool+pq/this':>14}"
+          f"{'sim s/trial':>13}   all rounds, wall s")
     for name in names:
         label = table[name][0]
         print(f"{label:<46}{wall[name]:>8.2f}{wall['inline'] / wall[name]:>10.2f}x{wall['pool'] / wall[name]:>10.2f}x"
-              f"{statistics.median(sims[name]) / n:>13.3f}   " + " ".join(f"{w:.2f}" for w in walls[name]))
+              f"{wall['pool-parquet'] / wall[name]:>13.2f}x{statistics.median(sims[name]) / n:>13.3f}   "
+              + " ".join(f"{w:.2f}" for w in walls[name]))
     print(f"the two-worker Dask cluster's own start-up (before the rounds, not in its wall times): {start_dask:.1f} s")
     print("rows identical to the inline run in every round: " + ", ".join(f"{name} {same[name]}" for name in names))
     return 0 if all(same.values()) else 1
