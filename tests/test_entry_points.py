@@ -43,7 +43,7 @@ def test_a_distribution_added_to_the_search_path_is_seen_at_once(tmp_path, monke
 
 
 def test_two_search_paths_keep_a_cache_each(tmp_path, monkeypatch):
-    """A command and its campaign workers' fork server (or a worker, whose path has the profile's folder) read the
+    """A command and a campaign worker whose path has the profile's folder (or two commands) read the
     entry points with different paths, alternately: before, each overwrote the other's cache and both read every
     distribution's metadata each time (0.18 s of CPU each)."""
     monkeypatch.setenv("RTCTL_CACHE_DIR", str(tmp_path / "cache"))

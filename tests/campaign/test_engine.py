@@ -162,8 +162,9 @@ def entry_point_reads(item: int) -> int:
 
 
 def test_fresh_workers_start_with_the_plugin_registry_read():
-    """The fork server reads the registry once, as a forked Pool's parent has: before, every worker read the
-    installed distributions' metadata again at its first trial (0.18 s of CPU; the on-disk cache never matched)."""
+    """The owner of the workers reads the registry once before it forks them, as a forked Pool's parent has (before
+    the fork server did; before that, every worker read the installed distributions' metadata again at its first
+    trial: 0.18 s of CPU, the on-disk cache never matched)."""
     with Engine(workers=2) as engine:
         reads = [value for _, ok, value in engine.completed(entry_point_reads, range(4)) if ok]
         assert len(set(engine.worker_pids().values())) == 2
