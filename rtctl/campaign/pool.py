@@ -102,6 +102,13 @@ class _Worker:
         self.process.start()
         child.close()
 
+    def alive(self) -> bool:
+        """Its process runs: its sentinel is not ready.  Not ``Process.is_alive()``: that asks ``waitpid``, which
+        says "running" for ever once something else in this process has reaped the worker (seen in the test suite
+        after tests/benchmarks and tests/blocks: the sentinel ready, ``is_alive()`` true, the dead worker never
+        replaced, its items failed as KilledWorker)."""
+        return not wait([self.process.sentinel], 0)
+
     def stop(self, graceful: bool) -> None:
         """Tell the worker to exit (graceful) or terminate it; wait for it either way."""
         if graceful:
@@ -110,7 +117,7 @@ class _Worker:
             except OSError:
                 pass
             self.process.join(EXIT_GRACE)
-        if self.process.is_alive():
+        if self.alive():
             self.process.terminate()
         self.process.join()
         self.conn.close()
@@ -139,7 +146,7 @@ class ProcessPool:
     def worker(self, slot: int) -> _Worker:
         """The live worker of ``slot``, forked now if it has none or its process died."""
         worker = self.slots[slot]
-        if worker is None or not worker.process.is_alive():
+        if worker is None or not worker.alive():
             if worker is not None:
                 worker.stop(graceful=False)
             ends = [other.conn for other in self.slots if other is not None and other is not worker]
@@ -155,7 +162,7 @@ class ProcessPool:
         new = [folder for folder in folders if folder not in self.folders]
         self.folders.extend(new)
         for worker in self.slots:
-            if new and worker is not None and worker.process.is_alive():
+            if new and worker is not None and worker.alive():
                 worker.conn.send(("ship", new))
 
     def completed(self, function: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[tuple[int, bool, Any]]:
@@ -169,14 +176,17 @@ class ProcessPool:
             """Hand ``slot`` items until it holds :data:`DEPTH` (or there are none left)."""
             queue = held[slot]
             while len(queue) < DEPTH:
-                if queue and not self.slots[slot].process.is_alive():
+                if queue and not self.slots[slot].alive():
                     return                         # it died holding items: its sentinel hands them on
                 entry = retry.popleft() if retry else next(stream, None)
                 if entry is None:
                     return
                 message = ("run", (function, entry[1]))
+                # a fresh worker only when the slot holds nothing: one that died since the check above still holds
+                # the queue's items (its sentinel hands them on), and the next one must not get this item behind them
+                worker = self.slots[slot] if queue else self.worker(slot)
                 try:
-                    self.worker(slot).conn.send(message)
+                    worker.conn.send(message)
                 except OSError:                    # it died since it was last seen alive
                     if queue:                      # as above
                         retry.appendleft(entry)
