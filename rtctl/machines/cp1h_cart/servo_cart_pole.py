@@ -161,7 +161,11 @@ class ServoCartPole(ParametrisedModel):
 
     def drive_force(self, x: Sequence[float], u: Sequence[float]) -> float:
         """Force the drive applies to the cart, N (velocity loop, clamped at the force limit)."""
-        force = self.drive_gain * (self.commanded_speed(u) - x[2])
+        return self._force(self.commanded_speed(u), x[2])
+
+    def _force(self, v_cmd: float, xd: float) -> float:
+        """The velocity loop's force for the commanded speed ``v_cmd`` at the cart speed ``xd`` (m/s), N, clamped."""
+        force = self.drive_gain * (v_cmd - xd)
         if force > self._fmax:
             return self._fmax
         if force < -self._fmax:
@@ -170,100 +174,49 @@ class ServoCartPole(ParametrisedModel):
 
     def cart_pole_derivatives(self, x: Sequence[float], force: float) -> list[float]:
         """Seed 000 eqs. (17a)-(17b): state derivative for the cart force ``force`` (N)."""
-        theta, xd, td = x[1], x[2], x[3]
+        xd, td = x[2], x[3]
+        return [xd, td, *self._accelerations(x[1], xd, td, force)]
+
+    def _accelerations(self, theta: float, xd: float, td: float, force: float) -> tuple[float, float]:
+        """Seed 000 eqs. (17a)-(17b) in scalars: the cart's (m/s²) and the pendulum's (rad/s²) acceleration at
+        angle ``theta`` (rad), speeds ``xd`` (m/s) and ``td`` (rad/s), for the cart force ``force`` (N)."""
         s = math.sin(theta)
-        c = math.cos(theta)
-        mlc = self._ml * c
+        mlc = self._ml * math.cos(theta)
         r1 = force - self._gamma * xd + self._ml * s * td * td
         r2 = self._mgl * s - self._bp * td
         det = self._mt * self._j - mlc * mlc
-        return [xd, td, (self._j * r1 - mlc * r2) / det, (self._mt * r2 - mlc * r1) / det]
+        return (self._j * r1 - mlc * r2) / det, (self._mt * r2 - mlc * r1) / det
 
     def derivatives(self, t: float, x: Sequence[float], u: Sequence[float]) -> list[float]:
         return self.cart_pole_derivatives(x, self.drive_force(x, u))
 
     def step(self, t: float, x: list[float], u: Sequence[float], h: float) -> list[float]:
-        """One RK4 step of length ``h`` (s), advancing ``x`` in place: :func:`~rtctl.plant.model.rk4_step` unrolled.
+        """One RK4 step of length ``h`` (s), advancing ``x`` in place: :func:`~rtctl.plant.model.rk4_step` in scalars.
 
-        The four stages of :meth:`derivatives` (:meth:`drive_force` and
-        :meth:`cart_pole_derivatives`) in local floats, no lists: the same
-        operations in the same order (bit-identical results), then
-        :meth:`constrain` on the result as the generic step does (this plant is
-        not ``sampled``).  ``v_cmd`` is the same at every stage (``u`` held).
-        Stage ``i`` at ``theta, xd, td`` gives the accelerations ``(ai, bi)``;
-        the stage states are ``y`` (x + h/2 k1), ``z`` (x + h/2 k2) and ``w`` (x + h k3).
+        The four stages of :meth:`derivatives` (:meth:`_force` and
+        :meth:`_accelerations`, which :meth:`derivatives` calls too) on local
+        floats, no lists: the same operations in the same order (bit-identical
+        results), then :meth:`constrain` on the result as the generic step does
+        (this plant is not ``sampled``).  ``v`` is the same at every stage (``u``
+        held).  Stage ``i`` gives the accelerations ``(ai, bi)``; the stage
+        states are ``y`` (x + h/2 k1), ``z`` (x + h/2 k2) and ``w`` (x + h k3).
         """
-        sin, cos = math.sin, math.cos
-        mt, ml, j, mgl, gamma, bp = self._mt, self._ml, self._j, self._mgl, self._gamma, self._bp
-        gain, fmax = self.drive_gain, self._fmax
-        mtj = mt * j
+        force, accelerations = self._force, self._accelerations
         v = self.commanded_speed(u)
         x0, x1, x2, x3 = x
         half = 0.5 * h
-        s = sin(x1)
-        c = cos(x1)
-        mlc = ml * c
-        force = gain * (v - x2)
-        if force > fmax:
-            force = fmax
-        elif force < -fmax:
-            force = -fmax
-        r1 = force - gamma * x2 + ml * s * x3 * x3
-        r2 = mgl * s - bp * x3
-        det = mtj - mlc * mlc
-        a1 = (j * r1 - mlc * r2) / det
-        b1 = (mt * r2 - mlc * r1) / det
-        y1 = x1 + half * x3
-        y2 = x2 + half * a1
-        y3 = x3 + half * b1
-        s = sin(y1)
-        c = cos(y1)
-        mlc = ml * c
-        force = gain * (v - y2)
-        if force > fmax:
-            force = fmax
-        elif force < -fmax:
-            force = -fmax
-        r1 = force - gamma * y2 + ml * s * y3 * y3
-        r2 = mgl * s - bp * y3
-        det = mtj - mlc * mlc
-        a2 = (j * r1 - mlc * r2) / det
-        b2 = (mt * r2 - mlc * r1) / det
-        z1 = x1 + half * y3
-        z2 = x2 + half * a2
-        z3 = x3 + half * b2
-        s = sin(z1)
-        c = cos(z1)
-        mlc = ml * c
-        force = gain * (v - z2)
-        if force > fmax:
-            force = fmax
-        elif force < -fmax:
-            force = -fmax
-        r1 = force - gamma * z2 + ml * s * z3 * z3
-        r2 = mgl * s - bp * z3
-        det = mtj - mlc * mlc
-        a3 = (j * r1 - mlc * r2) / det
-        b3 = (mt * r2 - mlc * r1) / det
-        w1 = x1 + h * z3
-        w2 = x2 + h * a3
-        w3 = x3 + h * b3
-        s = sin(w1)
-        c = cos(w1)
-        mlc = ml * c
-        force = gain * (v - w2)
-        if force > fmax:
-            force = fmax
-        elif force < -fmax:
-            force = -fmax
-        r1 = force - gamma * w2 + ml * s * w3 * w3
-        r2 = mgl * s - bp * w3
-        det = mtj - mlc * mlc
+        a1, b1 = accelerations(x1, x2, x3, force(v, x2))
+        y1, y2, y3 = x1 + half * x3, x2 + half * a1, x3 + half * b1
+        a2, b2 = accelerations(y1, y2, y3, force(v, y2))
+        z1, z2, z3 = x1 + half * y3, x2 + half * a2, x3 + half * b2
+        a3, b3 = accelerations(z1, z2, z3, force(v, z2))
+        w1, w2, w3 = x1 + h * z3, x2 + h * a3, x3 + h * b3
+        a4, b4 = accelerations(w1, w2, w3, force(v, w2))
         sixth = h / 6.0
         x[0] = x0 + sixth * (x2 + 2.0 * y2 + 2.0 * z2 + w2)
         x[1] = x1 + sixth * (x3 + 2.0 * y3 + 2.0 * z3 + w3)
-        x[2] = x2 + sixth * (a1 + 2.0 * a2 + 2.0 * a3 + (j * r1 - mlc * r2) / det)
-        x[3] = x3 + sixth * (b1 + 2.0 * b2 + 2.0 * b3 + (mt * r2 - mlc * r1) / det)
+        x[2] = x2 + sixth * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        x[3] = x3 + sixth * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
         return self.constrain(x)
 
     def constrain(self, x: list[float]) -> list[float]:
