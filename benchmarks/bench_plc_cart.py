@@ -33,6 +33,9 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
+from rtctl.blocks.zoning import INVERTED
 from rtctl.machines.cp1h_cart.cart_outcomes import HANGING
 from rtctl.profile.loader import load_profile
 from rtctl.scaling.linear import ChannelScaling
@@ -40,8 +43,9 @@ from rtctl.scan.runtime import build_program, new_image
 from rtctl.scan.session import simulate
 
 
-def recorded_inputs(profile) -> list[tuple[float, float]]:
-    """(angle word, cart position m) per scan of a 20 s run of the default flow from hanging, as plain floats.
+def recorded_inputs(profile) -> tuple[list[tuple[float, float]], int]:
+    """(angle word, cart position m) per scan of a 20 s run of the default flow from hanging, as plain floats,
+    and how many of those scans come before the catch (the swing-up's).
 
     The run's arrays hold numpy float64s (the cart positions); fed to a program they take CPython's generic,
     slower float operations at every step they reach (the in-process figures were ~1.5x those of
@@ -49,8 +53,9 @@ def recorded_inputs(profile) -> list[tuple[float, float]]:
     result = simulate(profile, duration=20.0, initial=HANGING)
     channel = next(c for c in profile.io.inputs if c.name == "pendulum_angle")
     to_raw = ChannelScaling(channel.scaling, channel.name).to_raw
-    return [(float(to_raw(a)), float(x))
-            for a, x in zip(result.inputs["pendulum_angle"], result.inputs["cart_position"])]
+    inputs = [(float(to_raw(a)), float(x))
+              for a, x in zip(result.inputs["pendulum_angle"], result.inputs["cart_position"])]
+    return inputs, int(np.argmax(result.trace["region"] == INVERTED))
 
 
 def prepared(profile, controller: str):
@@ -99,28 +104,34 @@ def against(profile, other: Path, rounds: int) -> None:
     """The default flow of this tree and of ``other``, one process per tree and round, alternating."""
     here = Path(__file__).resolve().parents[1]
     trees = {"previous tree": other.resolve(), "this tree": here}
-    times: dict[str, list[int]] = {name: [] for name in trees}
+    times: dict[str, list[list[int]]] = {name: [] for name in trees}
+    inputs, swing = recorded_inputs(profile)
     with tempfile.TemporaryDirectory() as folder:
         recorded = Path(folder) / "inputs.json"
-        recorded.write_text(json.dumps(recorded_inputs(profile)))
+        recorded.write_text(json.dumps(inputs))
         for _ in range(rounds):
             for name, tree in trees.items():
                 env = {**os.environ, "PYTHONPATH": str(tree)}
                 result = subprocess.run([sys.executable, "-c", _WORKER, str(recorded)], cwd=tree, env=env,
                                         capture_output=True, text=True, check=True)
-                times[name] += json.loads(result.stdout)
+                times[name].append(json.loads(result.stdout))
     print(f"cp1h-cart default flow (plc-flow) per scan, {rounds} alternating rounds per tree "
-          f"(measured under the shared machine's load)")
-    print(f"{'tree':<34}{'median µs':>10}{'p99 µs':>9}{'max µs':>9}")
-    rows = {name: figures(ns) for name, ns in times.items()}
-    for name, (median, p99, worst) in rows.items():
-        print(f"{name:<34}{median:>10.2f}{p99:>9.2f}{worst:>9.1f}   {trees[name]}")
-    print(f"this / previous tree, median: {rows['this tree'][0] / rows['previous tree'][0]:.3f}x")
+          f"(measured under the shared machine's load); swing-up: the {swing} scans before the catch")
+    print(f"{'tree':<34}{'median µs':>10}{'swing-up':>9}{'p99 µs':>9}{'max µs':>9}")
+    rows = {name: figures(passes, swing) for name, passes in times.items()}
+    for name, (median, swung, p99, worst) in rows.items():
+        print(f"{name:<34}{median:>10.2f}{swung:>9.2f}{p99:>9.2f}{worst:>9.1f}   {trees[name]}")
+    this, previous = rows["this tree"], rows["previous tree"]
+    print(f"this / previous tree, median: {this[0] / previous[0]:.3f}x; swing-up scans' median: "
+          f"{this[1] / previous[1]:.3f}x")
 
 
-def figures(ns: list[int]) -> tuple[float, float, float]:
-    ns = sorted(ns)
-    return statistics.median(ns) / 1e3, ns[min(len(ns) - 1, int(0.99 * len(ns)))] / 1e3, ns[-1] / 1e3
+def figures(passes: list[list[int]], swing: int) -> tuple[float, float, float, float]:
+    """Median, the swing-up scans' median (the first ``swing`` of each pass), p99 and max, µs."""
+    ns = sorted(n for scans in passes for n in scans)
+    swung = statistics.median(n for scans in passes for n in scans[:swing])
+    return (statistics.median(ns) / 1e3, swung / 1e3, ns[min(len(ns) - 1, int(0.99 * len(ns)))] / 1e3,
+            ns[-1] / 1e3)
 
 
 def main() -> None:
@@ -132,21 +143,21 @@ def main() -> None:
     if args.against is not None:
         against(profile, args.against, args.rounds)
         return
-    inputs = recorded_inputs(profile)
+    inputs, swing = recorded_inputs(profile)
     dt = profile.scan.period
     programs = {name: prepared(profile, name) for name in ("plc-flow", "plc-flow-seed")}
-    times: dict[str, list[int]] = {name: [] for name in programs}
+    times: dict[str, list[list[int]]] = {name: [] for name in programs}
     for _ in range(args.rounds):
         for name, (program, image) in programs.items():
-            times[name] += time_scans(program, image, inputs, dt)
+            times[name].append(time_scans(program, image, inputs, dt))
     for name, (program, _) in programs.items():
         assert program.fault is None, (name, program.fault)
     print(f"per scan, {args.rounds} x {len(inputs)} scans of a recorded swing-up + balance (measured under the "
-          "shared machine's load)")
-    print(f"{'program':<34}{'median µs':>10}{'p99 µs':>9}{'max µs':>9}")
-    rows = {name: figures(ns) for name, ns in times.items()}
-    for name, (median, p99, worst) in rows.items():
-        print(f"{name:<34}{median:>10.2f}{p99:>9.2f}{worst:>9.1f}")
+          f"shared machine's load); swing-up: the {swing} scans before the catch")
+    print(f"{'program':<34}{'median µs':>10}{'swing-up':>9}{'p99 µs':>9}{'max µs':>9}")
+    rows = {name: figures(passes, swing) for name, passes in times.items()}
+    for name, (median, swung, p99, worst) in rows.items():
+        print(f"{name:<34}{median:>10.2f}{swung:>9.2f}{p99:>9.2f}{worst:>9.1f}")
     ratio = rows["plc-flow"][0] / rows["plc-flow-seed"][0]
     print(f"default / seed flow, median: {ratio:.2f}x; budget 10 µs median of a 10 ms scan")
 

@@ -22,6 +22,18 @@ squares: the rod does not change while it runs).  In the PLC's instructions:
   difference at 10 ms) out of the regression;
 * the least-squares rung (two +F sums and a /F).
 
+**When it takes samples**: while the pendulum swings (the flow runs this rung
+while its zoning is in the pendulum region and calls :meth:`FrequencyRung.hold`
+while it balances).  By the catch the estimate is within 0.1 % of the rod's
+ω0²; in balance the angle moves by milliradians, the regressor is mostly the
+cart's acceleration, which there is the controllers' reaction to the measured
+angle with its quantisation and noise, and the plain least squares drifted
+without bound (measured on the nominal rod, seed 000's model: +1.3 % at 20 s,
++4 % at 60 s, +9.5 % at 150 s with 0.1° angle noise; +2.2 % at 150 s
+without).  A held rung restarts its differences and its lags at the next
+sample (a gap in the scans is no second difference); its sums stay, since the
+rod has not changed.
+
 **When the estimate is used** (``omega0_sq``): once the excitation Σφ² has
 reached ``excitation`` and the estimate is within ``bounds`` × the nominal
 ω0²; before that, and whenever it leaves those bounds, the nominal
@@ -92,6 +104,14 @@ class FrequencyRung(Block):
         self.trusted = False
         self._angle = self._position = self._angle_rate = self._position_rate = self._dt = 0.0
         self._scans = 0
+
+    def hold(self) -> float:
+        """A scan without a sample: the ω0² in use (s⁻²) held; the next :meth:`update` starts over from its sample."""
+        if self._scans:
+            self._scans = 0
+            for lag in self.lags:
+                lag.reset()
+        return self.omega0_sq
 
     def update(self, angle: float, position: float, h: float) -> float:
         """One scan (θ in rad, x in m, scan time h in s): the ω0² the energy rung uses, s⁻²."""

@@ -35,9 +35,10 @@ One scan, rung by rung:
    profile's ``travel`` axis on the cart position, when it has one): once the
    stopping point at the present speed reaches its limit, the speed command is
    braked to 0 at its deceleration (rung 4's pulses) and then the flow faults;
-2. identification rung (every scan, both regions: the rod's ω0² for the energy
-   rung, :class:`~rtctl.machines.cp1h_cart.pendulum_frequency.FrequencyRung`),
-   angle-rate rung and zoning;
+2. identification rung (the rod's ω0² for the energy rung,
+   :class:`~rtctl.machines.cp1h_cart.pendulum_frequency.FrequencyRung`; it takes
+   samples unless the previous scan was in the inverted region, and holds its
+   estimate there), angle-rate rung and zoning;
 3. pendulum region: swing-up rungs -> speed register V;
    inverted region: cart PID(190) on the x PV word, angle PID(190) on the θ
    PV word (bumpless on the OFF->ON edge: it starts at the MV that keeps the
@@ -274,10 +275,14 @@ class PlcSwingBalance(BlockSet, Program):
             speed = guard.command
         else:
             angle = self.angle_scale.update(rung.word)
-            # rung 2: ω0² identified, angle rate and energy, zoning
+            # rung 2: ω0² identified while the pendulum swings (the previous scan's region; held while it
+            # balances), angle rate and energy, zoning
             pump = self.pump
             identify = self.frequency_rung
-            pump.omega0_sq = omega0_sq = identify.update(angle, position, dt)
+            if self.region == INVERTED:
+                pump.omega0_sq = omega0_sq = identify.hold()
+            else:
+                pump.omega0_sq = omega0_sq = identify.update(angle, position, dt)
             pump.observe(angle, dt)
             zoning = self.zoning
             region = zoning.update(angle, t)

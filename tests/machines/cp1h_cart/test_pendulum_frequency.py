@@ -7,7 +7,7 @@ import pytest
 
 from rtctl.blocks.zoning import INVERTED
 from rtctl.errors import ConfigError
-from rtctl.machines.cp1h_cart.cart_outcomes import HANGING, with_plant
+from rtctl.machines.cp1h_cart.cart_outcomes import HANGING, with_noise, with_plant
 from rtctl.machines.cp1h_cart.pendulum_frequency import FrequencyRung
 from rtctl.profile.loader import load_profile
 from rtctl.scan.runtime import build_program
@@ -104,3 +104,33 @@ def test_a_rod_cut_20_percent_short_is_swung_up_and_balanced_on_its_own_frequenc
     assert result.trace["transitions"][-1] == 1  # caught once, never fell
     assert result.trace["omega0_trusted"][-1] == 1.0
     assert abs(result.trace["omega0"][-1] ** 2 / (NOMINAL / 0.8) - 1.0) < 0.015
+
+
+def test_a_held_rung_keeps_its_estimate_and_starts_over_from_its_next_sample():
+    """A gap in the scans is no second difference: after hold() two scans prime it again, the third is a sample."""
+    samples = synthetic_swing(NOMINAL / 0.8, 2.0)
+    identify = rung()
+    for angle, x in samples[:100]:
+        identify.update(angle, x, H)
+    held, excitation = identify.omega0_sq, identify.rls.excitation
+    for _ in range(5):
+        assert identify.hold() == held
+    assert all(lag.y == 0.0 for lag in identify.lags)
+    for angle, x in samples[150:152]:  # 0.5 s later: priming the angle and the rates, no sample yet
+        assert identify.update(angle, x, H) == held
+    assert identify.rls.excitation == excitation
+    for angle, x in samples[152:]:
+        used = identify.update(angle, x, H)
+    assert identify.rls.excitation > excitation
+    assert identify.trusted and abs(used / (NOMINAL / 0.8) - 1.0) < 0.015
+
+
+def test_the_flow_holds_its_estimate_while_it_balances():
+    """In balance the regression drifted (+4 % in 60 s with 0.1° noise before it was held): the catch's estimate."""
+    profile = with_noise(load_profile("cp1h-cart"), "pendulum_angle", math.radians(0.1))
+    result = simulate(profile, duration=60.0, initial=HANGING, seed=1)
+    region, omega0 = result.trace["region"], result.trace["omega0"]
+    assert result.fault is None and result.trace["transitions"][-1] == 1
+    caught = int(np.argmax(region == INVERTED))
+    assert np.all(omega0[caught + 1:] == omega0[caught + 1])
+    assert abs(omega0[-1] ** 2 / NOMINAL - 1.0) < 0.005
