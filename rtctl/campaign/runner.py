@@ -2,9 +2,10 @@
 
 The controller is designed once per distinct configuration (profile, spec
 settings, controller and its swept parameters) and kept in a per-process cache
-(:func:`prepared`); each trial then runs a fresh copy of that never-scanned
+(:func:`design`); each trial then runs a fresh copy of that never-scanned
 program, so the set-up (imports, profile, design, Kalman and filter
-coefficients) is paid once per worker, not per trial.  The program is designed
+coefficients) is paid once per worker, not per trial, and not at all in a
+worker process forked after the command's memory estimate designed it.  The program is designed
 on the profile's nominal plant; the trial's plant carries the drawn parameter
 errors, as a controller designed on a datasheet meets the real machine.
 
@@ -28,14 +29,14 @@ from collections import OrderedDict
 from typing import Any
 
 from rtctl.campaign.metrics import trial_metrics
-from rtctl.campaign.trials import Trial
+from rtctl.campaign.trials import Setup, Trial
 from rtctl.plant.parameters import check_value
 from rtctl.scan.runtime import build_program
 from rtctl.scan.session import SimulationResult, simulate
 from rtctl.transports.sim import LinkImpairment
 
 CACHE_SIZE = 16
-_CACHE: OrderedDict[tuple, tuple[Any, Any]] = OrderedDict()
+_CACHE: OrderedDict[tuple, tuple[Any, Any, bool]] = OrderedDict()
 #: cycles between two looks at the wall clock
 LIMIT_CHECK_CYCLES = 256
 
@@ -60,32 +61,45 @@ class TimeLimit:
         self.executor = None    # the run is over: hold its executor no longer (run_trial frees it)
 
 
-def prepared(trial: Trial):
-    """(profile with the trial's controller parameters, a fresh program), designed once per configuration."""
-    setup = trial.setup
-    tuned = tuple((k.removeprefix("controller."), v) for k, v in trial.applied if k.startswith("controller."))
-    key = (setup.key, trial.controller, tuned)
+def design(setup: Setup, controller: str, tuned: tuple[tuple[str, float], ...] = ()):
+    """(profile with the controller parameters ``tuned``, its never-scanned program, whether it can be copied).
+
+    Designed once per configuration and kept in this process's cache.  A
+    program that cannot be copied holds a solver handle (the MPC's DAQP
+    model): each trial then builds its own.  The campaign command's memory
+    estimate asks here for each controller's design before the worker
+    processes are forked, so they inherit it and their first trial designs
+    nothing (:func:`rtctl.campaign.size.signals_per_cycle`).
+    """
+    key = (setup.key, controller, tuned)
     if key in _CACHE:
         _CACHE.move_to_end(key)
-        profile, pristine = _CACHE[key]
-    else:
-        profile = setup.profile
-        if tuned:
-            config = profile.controllers[trial.controller]
-            params = config.params
-            for name, value in tuned:
-                check_value(type(params), name, value)
-            config = dataclasses.replace(config, params=dataclasses.replace(params, **dict(tuned)))
-            profile = dataclasses.replace(profile, controllers={**profile.controllers, trial.controller: config})
-        pristine = build_program(profile, trial.controller)
-        try:
-            copy.deepcopy(pristine)
-        except TypeError:           # holds a solver handle that cannot be copied (the MPC's DAQP model)
-            pristine = None
-        _CACHE[key] = (profile, pristine)
-        while len(_CACHE) > CACHE_SIZE:
-            _CACHE.popitem(last=False)
-    program = copy.deepcopy(pristine) if pristine is not None else build_program(profile, trial.controller)
+        return _CACHE[key]
+    profile = setup.profile
+    if tuned:
+        config = profile.controllers[controller]
+        params = config.params
+        for name, value in tuned:
+            check_value(type(params), name, value)
+        config = dataclasses.replace(config, params=dataclasses.replace(params, **dict(tuned)))
+        profile = dataclasses.replace(profile, controllers={**profile.controllers, controller: config})
+    pristine = build_program(profile, controller)
+    try:
+        copy.deepcopy(pristine)
+        copyable = True
+    except TypeError:           # holds a solver handle that cannot be copied (the MPC's DAQP model)
+        copyable = False
+    _CACHE[key] = (profile, pristine, copyable)
+    while len(_CACHE) > CACHE_SIZE:
+        _CACHE.popitem(last=False)
+    return profile, pristine, copyable
+
+
+def prepared(trial: Trial):
+    """(profile with the trial's controller parameters, a fresh program), designed once per configuration."""
+    tuned = tuple((k.removeprefix("controller."), v) for k, v in trial.applied if k.startswith("controller."))
+    profile, pristine, copyable = design(trial.setup, trial.controller, tuned)
+    program = copy.deepcopy(pristine) if copyable else build_program(profile, trial.controller)
     return profile, program
 
 

@@ -25,10 +25,11 @@ import os
 from dataclasses import dataclass
 
 from rtctl.campaign.execute import columns_of
+from rtctl.campaign.runner import design
 from rtctl.campaign.spec import Campaign
+from rtctl.campaign.trials import setup_of
 from rtctl.errors import ConfigError
 from rtctl.plant import build
-from rtctl.scan.runtime import build_program
 
 #: bytes per result cell in this process: 8 in Arrow, 55-63 as a Python row (measured), rounded up
 CELL_BYTES = 80
@@ -64,12 +65,17 @@ def machine_memory() -> float | None:
 
 
 def signals_per_cycle(campaign: Campaign) -> int:
-    """The most values one recorded cycle of the campaign's trials holds (over its controllers)."""
+    """The most values one recorded cycle of the campaign's trials holds (over its controllers).
+
+    Each controller's program is the trials' own design (:func:`rtctl.campaign.runner.design`, cached in this
+    process), so worker processes forked after this inherit it instead of designing it again at their first trial.
+    """
     profile = campaign.profile
+    setup = setup_of(campaign)
     traces = []
     for controller in campaign.controllers:
         try:
-            traces.append(len(build_program(profile, controller).trace_names))
+            traces.append(len(design(setup, controller)[1].trace_names))
         except Exception:   # its trials fail at their design, before they record anything
             traces.append(0)
     states = len(build(profile).state_names)

@@ -6,6 +6,7 @@ import math
 import pytest
 
 from rtctl.campaign import runner
+from rtctl.campaign.size import check_memory
 from rtctl.campaign.spec import load_campaign
 from rtctl.campaign.trials import expand
 from rtctl.log.verdict import BalanceVerdict
@@ -39,6 +40,18 @@ def test_rows_are_bit_identical_with_a_cached_or_a_fresh_design(quanser_spec):
     assert {"balanced", "fell_time", "rms.pendulum_angle", "peak.voltage", "saturated.voltage", "overruns",
             "io_bad_cycles", "kbm.e_theta_rms", "kbm.msv"} <= set(row)
     assert row["io_bad_cycles"] > 0                      # link.drop 1 %
+
+
+def test_the_memory_estimate_designs_the_programs_the_trials_then_copy(quanser_spec, monkeypatch):
+    campaign = load_campaign(quanser_spec)
+    trials = expand(campaign)
+    runner._CACHE.clear()
+    check_memory(campaign, len(trials), 2)      # in the command, before the worker processes are forked
+    designs = []
+    monkeypatch.setattr(runner, "build_program", lambda *args: designs.append(args) or build_program(*args))
+    rows = [runner.run_trial(t) for t in trials]
+    assert {r["controller"] for r in rows} == {"lqr", "fo-lqr"} and all(r["status"] == "ok" for r in rows)
+    assert designs == []                        # every trial ran a copy of the estimate's design
 
 
 def test_a_bad_draw_and_the_time_limit_are_failed_rows_with_their_reason(quanser_spec):
