@@ -21,6 +21,16 @@ from typing import Any
 CODES = {"double": "d", "int64": "q"}
 
 
+def _text(value: Any) -> str:
+    if not isinstance(value, str):
+        raise TypeError(f"expected a str in a string column of campaign results, found {value!r}")
+    return value
+
+
+#: what each Arrow type's column makes of a value, and gives back (``to_pylist``): the Python value it holds
+HELD = {"double": float, "int64": operator.index, "bool": bool, "string": _text}
+
+
 def _bitmap(flags: list[bool]) -> bytes:
     """Arrow's bit-packed booleans, least significant bit first."""
     packed = bytearray((len(flags) + 7) // 8)
@@ -35,21 +45,29 @@ def column(pa, kind, values: list[Any]):
     present = [v is not None for v in values]
     validity = None if all(present) else pa.py_buffer(_bitmap(present))
     name = str(kind)
+    if name not in HELD:
+        raise TypeError(f"no column of Arrow type {kind} in campaign results")
+    cast = HELD[name]                       # an int column takes no float, as pyarrow's
     if name in CODES:
         zero = 0.0 if name == "double" else 0
-        cast = float if name == "double" else operator.index      # an int column takes no float, as pyarrow's
         data = array(CODES[name], [zero if v is None else cast(v) for v in values])
         return pa.Array.from_buffers(kind, len(values), [validity, pa.py_buffer(data)])
     if name == "bool":
-        return pa.Array.from_buffers(kind, len(values), [validity, pa.py_buffer(_bitmap([bool(v) for v in values]))])
-    if name == "string":
-        encoded = [b"" if v is None else v.encode() for v in values]
-        offsets = array("i", [0])
-        for text in encoded:
-            offsets.append(offsets[-1] + len(text))
-        return pa.Array.from_buffers(kind, len(values), [validity, pa.py_buffer(offsets),
-                                                         pa.py_buffer(b"".join(encoded))])
-    raise TypeError(f"no column of Arrow type {kind} in campaign results")
+        return pa.Array.from_buffers(kind, len(values), [validity, pa.py_buffer(_bitmap([cast(v) for v in values]))])
+    encoded = [b"" if v is None else cast(v).encode() for v in values]
+    offsets = array("i", [0])
+    for text in encoded:
+        offsets.append(offsets[-1] + len(text))
+    return pa.Array.from_buffers(kind, len(values), [validity, pa.py_buffer(offsets),
+                                                     pa.py_buffer(b"".join(encoded))])
+
+
+def held(row: dict[str, Any], types: dict[str, str]) -> dict[str, Any]:
+    """``row`` as a table of these columns (name -> Arrow type name) holds it and gives it back (``to_pylist``).
+
+    Every column, in order; a column missing from the row, or None, is None.
+    """
+    return {name: None if row.get(name) is None else HELD[kind](row.get(name)) for name, kind in types.items()}
 
 
 def table(pa, rows: list[dict[str, Any]], schema):

@@ -25,12 +25,15 @@ from pathlib import Path
 from typing import Any
 
 from rtctl.campaign import columns
+from rtctl.campaign.columns import held
 from rtctl.errors import ConfigError
 
 #: identity and bookkeeping columns, then parameters, then metrics, then timings
 IDENTITY = {"id": "str", "index": "int", "draw": "int", "controller": "str", "seed": "int",
             "status": "str", "reason": "str"}
 TIMINGS = {"setup_s": "float", "sim_s": "float", "wall_s": "float", "worker": "str"}
+#: the Arrow type (its alias) of each kind of column
+ARROW = {"str": "string", "int": "int64", "float": "double", "bool": "bool"}
 
 
 def _arrow():
@@ -55,8 +58,13 @@ def row_columns(parameters: list[str], metrics: dict[str, str]) -> dict[str, str
 def schema(columns: dict[str, str]):
     """The Arrow schema of rows with these columns (name -> kind, :func:`row_columns`)."""
     pa = _arrow()
-    types = {"str": pa.string(), "int": pa.int64(), "float": pa.float64(), "bool": pa.bool_()}
-    return pa.schema([(name, types[kind]) for name, kind in columns.items()])
+    return pa.schema([(name, pa.type_for_alias(ARROW[kind])) for name, kind in columns.items()])
+
+
+def stored(row: dict[str, Any], columns: dict[str, str]) -> dict[str, Any]:
+    """``row`` as :func:`read_results` gives it back once written with these columns (name -> kind): every column,
+    None where the row has no value, each value as its column holds it (without pyarrow)."""
+    return held(row, {name: ARROW[kind] for name, kind in columns.items()})
 
 
 def check_results_path(path: str) -> None:

@@ -15,24 +15,22 @@ RMS error and of each output's peak, per controller.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from typing import Any
 
 import numpy as np
 
 from rtctl.campaign.metrics import analogue_outputs, headline, succeeded
 from rtctl.campaign.spec import Campaign
-from rtctl.campaign.trials import Trial, setup_of
+from rtctl.campaign.trials import setup_of
 
 BINS = 6
 
 
-def rows_of(table, trials: list[Trial]) -> list[dict[str, Any]]:
-    """The rows of the campaign's current trials (rows of other specs in the file are left out), in trial order."""
-    if table is None:
-        return []
-    wanted = {t.id: t.index for t in trials}
-    rows = [r for r in table.to_pylist() if r["id"] in wanted]
-    unique = {r["id"]: r for r in rows}
+def rows_of(rows: Iterable[dict[str, Any]], wanted: dict[str, int]) -> list[dict[str, Any]]:
+    """The rows of the campaign's current trials (``wanted``: trial id -> index; rows of other specs in the results
+    are left out), one per trial (the last of its id, as the results were written), in trial order."""
+    unique = {r["id"]: r for r in rows if r["id"] in wanted}
     return sorted(unique.values(), key=lambda r: wanted[r["id"]])
 
 

@@ -88,11 +88,13 @@ def main(args: argparse.Namespace) -> int:
             interrupted = True
         finally:
             bar.close()
-    rows = summary.rows_of(read_results(output), trials)
     if interrupted:
+        found = read_results(output)
+        rows = summary.rows_of(found.to_pylist() if found is not None else (), {t.id: t.index for t in trials})
         print(f"interrupted: {len(rows)} of {len(trials)} trials are in {output}; run the same command again "
               f"to resume", file=sys.stderr)
         return 130
+    rows = outcome.rows
     elapsed = time.monotonic() - started
     print(f"{outcome.ran} trials run in {elapsed:.1f} s ({outcome.skipped} already in {output}), "
           f"{outcome.failed} failed to run")

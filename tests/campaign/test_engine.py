@@ -3,6 +3,7 @@ bit for bit; a killed worker's trials are rerun elsewhere; results resume and re
 
 import os
 import signal
+import struct
 
 import pandas
 import pytest
@@ -30,6 +31,11 @@ def inline_rows(tmp_path_factory):
     return deterministic(read_results(out).to_pylist())
 
 
+def exact(row):
+    """The row with every float as its 8 bytes (NaN compared exactly)."""
+    return {k: struct.pack("<d", v) if isinstance(v, float) else v for k, v in row.items()}
+
+
 def run(spec, out, engine, trials=None):
     campaign = load_campaign(spec)
     outcome = run_campaign(campaign, expand(campaign, trials), out, engine)
@@ -43,6 +49,11 @@ def test_worker_processes_match_inline_and_resume(quanser_spec, tmp_path, pool_e
     second, rows = run(quanser_spec, out, pool_engine)          # a rerun skips the finished trials
     assert (second.total, second.ran, second.skipped) == (8, 4, 4)
     assert rows == inline_rows
+    # the outcome's rows (the summary's) are the results' rows, the ones found and the ones run, value for value
+    assert deterministic(first.rows) == rows[:4] and deterministic(second.rows) == rows
+    assert [r["index"] for r in second.rows] == list(range(8))
+    found = {r["id"]: r for r in read_results(out).to_pylist()}
+    assert [exact(r) for r in second.rows] == [exact(found[r["id"]]) for r in second.rows]     # timings too
     frame = pandas.read_parquet(out)
     assert len(frame) == 8 and set(frame["controller"]) == {"lqr", "fo-lqr"}
     assert frame["status"].eq("ok").all() and "plant.pendulum_mass" in frame and "kbm.msv" in frame

@@ -37,6 +37,17 @@ def test_a_table_from_the_buffers_is_pyarrows_table_of_the_rows(rows):
     assert [ours.column(n).null_count for n in SCHEMA.names] == [theirs.column(n).null_count for n in SCHEMA.names]
 
 
+@settings(deadline=None, max_examples=150, suppress_health_check=[HealthCheck.too_slow])
+@given(rows=ROWS)
+def test_a_row_as_held_is_the_row_the_table_gives_back(rows):
+    types = {field.name: str(field.type) for field in SCHEMA}
+    back = columns.table(pyarrow, rows, SCHEMA).to_pylist()
+    held = [columns.held(row, types) for row in rows]
+    assert [{k: struct.pack("<d", v) if isinstance(v, float) else v for k, v in row.items()} for row in held] == \
+        [{k: struct.pack("<d", v) if isinstance(v, float) else v for k, v in row.items()} for row in back]
+    assert all(list(row) == SCHEMA.names for row in held)
+
+
 def test_writing_and_reading_results_leaves_pandas_unimported(tmp_path):
     code = f"""
 import sys
