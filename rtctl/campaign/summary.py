@@ -15,6 +15,7 @@ RMS error and of each output's peak, per controller.
 from __future__ import annotations
 
 import math
+import statistics
 from collections.abc import Iterable
 from typing import Any
 
@@ -60,8 +61,8 @@ def table(campaign: Campaign, rows: list[dict], spec_path: str, worst: int = 3) 
         fell = [r["fell_time"] for r in mine if r["status"] == "ok" and not succeeded(r)
                 and r.get("fell_time") is not None and not math.isnan(r["fell_time"])]
         lines.append(f"{controller:<20} {len(mine):>7} {good:>8} {100.0 * good / len(mine):>6.1f}% {failed:>7} "
-                     f"{format_value(balance, float(np.median(rms)) if rms else None):>26} "
-                     f"{(f'{np.median(fell):.3f} s' if fell else '-'):>15}")
+                     f"{format_value(balance, median(rms) if rms else None):>26} "
+                     f"{(f'{median(fell):.3f} s' if fell else '-'):>15}")
     if not worst:
         return "\n".join(lines)
     params = [s.target for s in campaign.sweeps]
@@ -79,6 +80,12 @@ def table(campaign: Campaign, rows: list[dict], spec_path: str, worst: int = 3) 
             lines.append(f"  {controller} trial {row['index']} (seed {row['seed']}): {verdict}; {values}")
             lines.append(f"    rtctl sim --campaign {spec_path} --trial {row['index']} --plot trial-{row['index']}.png")
     return "\n".join(lines)
+
+
+def median(values: list[float]) -> float:
+    """The median, as ``numpy.median`` gives it (the mean of the middle two of an even count; NaN when one is NaN),
+    without ``numpy.ma``, which ``numpy.median`` imports at its first call: 9-16 ms at the end of every campaign."""
+    return math.nan if any(math.isnan(v) for v in values) else float(statistics.median(values))
 
 
 def worst_cases(rows: list[dict], balance: str, count: int) -> list[dict]:
