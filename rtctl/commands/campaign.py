@@ -14,6 +14,8 @@ to resume).
 from __future__ import annotations
 
 import argparse
+import atexit
+import gc
 import os
 import sys
 import time
@@ -44,8 +46,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "(over the spec's max_memory; default half of this machine's)")
 
 
+def freeze_at_exit() -> None:
+    """Python's collections at exit walk every object the campaign left (numpy, pyarrow, the rows): 20 ms on this
+    2-core VM after the summary is printed, for memory the OS frees anyway.  Frozen (``gc.freeze``) they are not
+    walked.  Called at exit (an ``atexit`` handler), so that a test or a notebook calling :func:`main` in its own
+    process freezes nothing while that process runs on."""
+    gc.freeze()
+
+
 def main(args: argparse.Namespace) -> int:
     from rtctl.campaign.engine import Engine
+
+    atexit.unregister(freeze_at_exit)       # once, however often a process calls this
+    atexit.register(freeze_at_exit)
 
     if args.trials is not None and args.trials < 1:
         raise ConfigError(f"--trials: expected >= 1, found {args.trials}")
