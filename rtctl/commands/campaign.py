@@ -55,10 +55,22 @@ def freeze_at_exit() -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from rtctl.campaign.engine import Engine
-
     atexit.unregister(freeze_at_exit)       # once, however often a process calls this
     atexit.register(freeze_at_exit)
+    # Python's recipe for a parent that forks without exec (the gc docs): no collections while it starts (its imports,
+    # the spec, the design: some 60 young-generation collections of objects that all stay, 6-10 ms of CPU before the
+    # first trial), then what the worker processes inherit frozen, out of their collections and this process's
+    collecting = gc.isenabled()
+    gc.disable()
+    try:
+        return _campaign(args, collecting)
+    finally:
+        if collecting:
+            gc.enable()
+
+
+def _campaign(args: argparse.Namespace, collecting: bool) -> int:
+    from rtctl.campaign.engine import Engine
 
     if args.trials is not None and args.trials < 1:
         raise ConfigError(f"--trials: expected >= 1, found {args.trials}")
@@ -92,6 +104,11 @@ def main(args: argparse.Namespace) -> int:
     started = time.monotonic()
     interrupted = False
     with engine:            # a scheduler is connected to here, once the spec and the outputs are checked
+        frozen = engine.pool is not None and not gc.get_freeze_count()
+        if frozen:          # the worker processes are forked at the first trial
+            gc.freeze()
+        if collecting:
+            gc.enable()
         print(f"campaign {campaign.spec.name}: {len(trials)} trials of {campaign.spec.duration:g} s "
               f"({', '.join(campaign.controllers)}) on {campaign.profile.name}, {engine.describe()}; "
               f"results {output}", file=sys.stderr)
@@ -101,6 +118,8 @@ def main(args: argparse.Namespace) -> int:
             interrupted = True
         finally:
             bar.close()
+            if frozen:      # forked: this process's objects back in its collections (a test, a notebook runs on)
+                gc.unfreeze()
     if interrupted:
         found = read_results(output)
         rows = summary.rows_of(found.to_pylist() if found is not None else (), {t.id: t.index for t in trials})

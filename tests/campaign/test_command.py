@@ -116,8 +116,9 @@ def test_bad_outputs_and_flags_are_one_line_before_the_first_trial(tmp_path, fla
 
 
 def test_the_objects_are_frozen_only_as_the_process_exits(tmp_path):
-    """``rtctl campaign`` skips Python's collections at exit (gc.freeze in an atexit handler): nothing is frozen while
-    the process that called it runs on (a test, a notebook), and it freezes once however often it was called."""
+    """``rtctl campaign`` skips Python's collections at exit (gc.freeze in an atexit handler) and pauses them while it
+    starts: the process that called it runs on (a test, a notebook) with nothing frozen and its collections on, and
+    it freezes once at exit however often it was called."""
     spec = tmp_path / "cart.yaml"
     spec.write_text(CART.replace("trials: 3", "trials: 1").replace("duration: 2 s", "duration: 0.2 s"))
     code = f"""
@@ -126,11 +127,12 @@ freezes = []
 atexit.register(lambda: print("at exit", len(freezes), gc.get_freeze_count() > 0))   # runs after those registered later
 from rtctl.cli import main
 from rtctl.commands import campaign
-for run in range(2):
-    code = main(["campaign", {str(spec)!r}, "--inline", "--no-figures", "--output", {str(tmp_path / "r.parquet")!r}])
-    print("returned", code, gc.get_freeze_count())
+for run, engine in enumerate((["--inline"], ["--workers", "2"])):
+    code = main(["campaign", {str(spec)!r}, *engine, "--no-figures", "--output", {str(tmp_path / "r.parquet")!r},
+                 "--trials", str(run + 1)])
+    print("returned", code, gc.get_freeze_count(), gc.isenabled())
 campaign.gc = types.SimpleNamespace(freeze=lambda: freezes.append(gc.freeze()))
 """
     out = subprocess.run([os.sys.executable, "-c", code], capture_output=True, text=True, timeout=240, cwd=tmp_path)
     lines = [line for line in out.stdout.splitlines() if line.startswith(("returned", "at exit"))]
-    assert lines == ["returned 0 0", "returned 0 0", "at exit 1 True"], out.stdout + out.stderr
+    assert lines == ["returned 0 0 True", "returned 0 0 True", "at exit 1 True"], out.stdout + out.stderr
