@@ -28,9 +28,11 @@ every variant once in rotating order, so that load from other jobs
 drifts over all alike; the median of the rounds is compared.  Every variant's
 rows must be those of the inline run (timings aside), in every round.  Also
 reported: the simulated work per trial in each (``sim_s``: how fast a trial
-runs in that engine's workers), the machine's own ceiling (the speed-up of
-bare processes over one on a pure-Python loop, before and after the rounds)
-and the cold set-up a worker pays once.
+runs in that engine's workers), the CPU time of each variant's process tree
+(the command and the worker processes it forked: what the machine's cores
+gave it, less moved by other jobs than its wall time), the machine's own
+ceiling (the speed-up of bare processes over one on a pure-Python loop,
+before and after the rounds) and the cold set-up a worker pays once.
 
     .venv/bin/python -m benchmarks.bench_campaign [--trials 16] [--duration 10] [--rounds 3] [--workers 2]
         [--baseline-tree DIR]
@@ -46,6 +48,7 @@ import argparse
 import math
 import os
 import pickle
+import resource
 import shutil
 import statistics
 import subprocess
@@ -118,6 +121,13 @@ def read_rows(path: str) -> list[dict]:
     from rtctl.campaign.results import read_results
 
     return read_results(path).to_pylist()
+
+
+def tree_cpu() -> float:
+    """CPU s (user + system) of this process's children that have ended, theirs included (a command and the worker
+    processes it reaped; not a Dask cluster's workers, which are not its children)."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
 
 
 def cpu_of(trial) -> tuple[float, float]:
@@ -274,13 +284,16 @@ def main() -> int:
             table = variants(spec, work, args.workers, scheduler, args.baseline_tree)
             names = list(table)
             walls = {name: [] for name in names}
+            cpus = {name: [] for name in names}
             sims = {name: [] for name in names}
             same = {name: True for name in names}
             for r in range(args.rounds):
                 order = names[r % len(names):] + names[:r % len(names)]      # rotate: load drift hits all alike
                 for name in order:
                     _, argv, env, path = table[name]
+                    before = tree_cpu()
                     walls[name].append(seconds_to_exit(argv(r), here, env, "bench_campaign"))
+                    cpus[name].append(tree_cpu() - before)
                     rows = read_rows(path(r))
                     sims[name].append(sum(row["sim_s"] for row in rows))
                 reference = clean(read_rows(table["inline"][3](r)))
@@ -303,12 +316,14 @@ def main() -> int:
           f"{ceilings[0]:.2f}x / {ceilings[1]:.2f}x faster than one (before / after); that is the ceiling "
           f"of any engine here")
     print(f"{'variant (median of rounds)':<46}{'wall s':>8}{'vs inline':>11}{'pool/this':>11}{'pool+pq/this':>14}"
-          f"{'sim s/trial':>13}   all rounds, wall s")
+          f"{'sim s/trial':>13}{'CPU s':>8}   all rounds, wall s")
     for name in names:
         label = table[name][0]
         print(f"{label:<46}{wall[name]:>8.2f}{wall['inline'] / wall[name]:>10.2f}x{wall['pool'] / wall[name]:>10.2f}x"
-              f"{wall['pool-parquet'] / wall[name]:>13.2f}x{statistics.median(sims[name]) / n:>13.3f}   "
-              + " ".join(f"{w:.2f}" for w in walls[name]))
+              f"{wall['pool-parquet'] / wall[name]:>13.2f}x{statistics.median(sims[name]) / n:>13.3f}"
+              f"{statistics.median(cpus[name]):>8.2f}   " + " ".join(f"{w:.2f}" for w in walls[name]))
+    print("CPU s: the process tree's (the command and its worker processes), median of rounds; the Dask variant's "
+          "counts its command only, the cluster's workers are not its children")
     print(f"the two-worker Dask cluster's own start-up (before the rounds, not in its wall times): {start_dask:.1f} s")
     print("rows identical to the inline run in every round: " + ", ".join(f"{name} {same[name]}" for name in names))
     return 0 if all(same.values()) else 1
