@@ -11,7 +11,7 @@ valid for one ``sys.path``, and a worker's is its parent's after the profile's
 folder joined it (the import root), so every worker parsed every installed
 distribution's metadata, 0.18 s of CPU on a quiet 2-core VM (0.25-0.5 s of its
 first trial's ``setup_s`` under load), and rewrote the cache for the next
-command to miss in turn (docs/campaigns.md, "Why a trial ran slower").
+command to miss in turn (docs/campaigns-history.md, "Why a trial ran slower").
 """
 
 from __future__ import annotations
