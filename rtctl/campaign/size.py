@@ -2,9 +2,10 @@
 
 The estimate counts what the engine really keeps:
 
-* in this process, the rows: the summary reads every row of the results
+* in this process, the rows: every row is kept for the summary as it comes
+  back, and those already in the results are read when it resumes
   (``trials x columns`` cells, :data:`CELL_BYTES` each as an Arrow table and
-  its Python rows) and keys them by trial id (:data:`TRIAL_BYTES` per trial);
+  its Python rows), keyed by trial id (:data:`TRIAL_BYTES` per trial);
   the trials themselves are built one at a time and only a few are in flight;
 * in each worker process on this machine (``--workers``; 1 inline or on a
   ``--scheduler`` cluster, whose workers are on other machines), one trial's
