@@ -2,9 +2,10 @@
 
 The estimate counts what the engine really keeps:
 
-* in this process, the rows: the summary reads every row of the results
+* in this process, the rows: every row is kept for the summary as it comes
+  back, and those already in the results are read when it resumes
   (``trials x columns`` cells, :data:`CELL_BYTES` each as an Arrow table and
-  its Python rows) and keys them by trial id (:data:`TRIAL_BYTES` per trial);
+  its Python rows), keyed by trial id (:data:`TRIAL_BYTES` per trial);
   the trials themselves are built one at a time and only a few are in flight;
 * in each worker process on this machine (``--workers``; 1 inline or on a
   ``--scheduler`` cluster, whose workers are on other machines), one trial's
@@ -25,10 +26,11 @@ import os
 from dataclasses import dataclass
 
 from rtctl.campaign.execute import columns_of
+from rtctl.campaign.runner import design
 from rtctl.campaign.spec import Campaign
+from rtctl.campaign.trials import setup_of
 from rtctl.errors import ConfigError
 from rtctl.plant import build
-from rtctl.scan.runtime import build_program
 
 #: bytes per result cell in this process: 8 in Arrow, 55-63 as a Python row (measured), rounded up
 CELL_BYTES = 80
@@ -64,12 +66,17 @@ def machine_memory() -> float | None:
 
 
 def signals_per_cycle(campaign: Campaign) -> int:
-    """The most values one recorded cycle of the campaign's trials holds (over its controllers)."""
+    """The most values one recorded cycle of the campaign's trials holds (over its controllers).
+
+    Each controller's program is the trials' own design (:func:`rtctl.campaign.runner.design`, cached in this
+    process), so worker processes forked after this inherit it instead of designing it again at their first trial.
+    """
     profile = campaign.profile
+    setup = setup_of(campaign)
     traces = []
     for controller in campaign.controllers:
         try:
-            traces.append(len(build_program(profile, controller).trace_names))
+            traces.append(len(design(setup, controller)[1].trace_names))
         except Exception:   # its trials fail at their design, before they record anything
             traces.append(0)
     states = len(build(profile).state_names)

@@ -15,24 +15,23 @@ RMS error and of each output's peak, per controller.
 from __future__ import annotations
 
 import math
+import statistics
+from collections.abc import Iterable
 from typing import Any
 
 import numpy as np
 
 from rtctl.campaign.metrics import analogue_outputs, headline, succeeded
 from rtctl.campaign.spec import Campaign
-from rtctl.campaign.trials import Trial, setup_of
+from rtctl.campaign.trials import setup_of
 
 BINS = 6
 
 
-def rows_of(table, trials: list[Trial]) -> list[dict[str, Any]]:
-    """The rows of the campaign's current trials (rows of other specs in the file are left out), in trial order."""
-    if table is None:
-        return []
-    wanted = {t.id: t.index for t in trials}
-    rows = [r for r in table.to_pylist() if r["id"] in wanted]
-    unique = {r["id"]: r for r in rows}
+def rows_of(rows: Iterable[dict[str, Any]], wanted: dict[str, int]) -> list[dict[str, Any]]:
+    """The rows of the campaign's current trials (``wanted``: trial id -> index; rows of other specs in the results
+    are left out), one per trial (the last of its id, as the results were written), in trial order."""
+    unique = {r["id"]: r for r in rows if r["id"] in wanted}
     return sorted(unique.values(), key=lambda r: wanted[r["id"]])
 
 
@@ -62,8 +61,8 @@ def table(campaign: Campaign, rows: list[dict], spec_path: str, worst: int = 3) 
         fell = [r["fell_time"] for r in mine if r["status"] == "ok" and not succeeded(r)
                 and r.get("fell_time") is not None and not math.isnan(r["fell_time"])]
         lines.append(f"{controller:<20} {len(mine):>7} {good:>8} {100.0 * good / len(mine):>6.1f}% {failed:>7} "
-                     f"{format_value(balance, float(np.median(rms)) if rms else None):>26} "
-                     f"{(f'{np.median(fell):.3f} s' if fell else '-'):>15}")
+                     f"{format_value(balance, median(rms) if rms else None):>26} "
+                     f"{(f'{median(fell):.3f} s' if fell else '-'):>15}")
     if not worst:
         return "\n".join(lines)
     params = [s.target for s in campaign.sweeps]
@@ -81,6 +80,12 @@ def table(campaign: Campaign, rows: list[dict], spec_path: str, worst: int = 3) 
             lines.append(f"  {controller} trial {row['index']} (seed {row['seed']}): {verdict}; {values}")
             lines.append(f"    rtctl sim --campaign {spec_path} --trial {row['index']} --plot trial-{row['index']}.png")
     return "\n".join(lines)
+
+
+def median(values: list[float]) -> float:
+    """The median, as ``numpy.median`` gives it (the mean of the middle two of an even count; NaN when one is NaN),
+    without ``numpy.ma``, which ``numpy.median`` imports at its first call: 9-16 ms at the end of every campaign."""
+    return math.nan if any(math.isnan(v) for v in values) else float(statistics.median(values))
 
 
 def worst_cases(rows: list[dict], balance: str, count: int) -> list[dict]:

@@ -14,6 +14,8 @@ to resume).
 from __future__ import annotations
 
 import argparse
+import atexit
+import gc
 import os
 import sys
 import time
@@ -44,7 +46,30 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "(over the spec's max_memory; default half of this machine's)")
 
 
+def freeze_at_exit() -> None:
+    """Python's collections at exit walk every object the campaign left (numpy, pyarrow, the rows): 20 ms on this
+    2-core VM after the summary is printed, for memory the OS frees anyway.  Frozen (``gc.freeze``) they are not
+    walked.  Called at exit (an ``atexit`` handler), so that a test or a notebook calling :func:`main` in its own
+    process freezes nothing while that process runs on."""
+    gc.freeze()
+
+
 def main(args: argparse.Namespace) -> int:
+    atexit.unregister(freeze_at_exit)       # once, however often a process calls this
+    atexit.register(freeze_at_exit)
+    # Python's recipe for a parent that forks without exec (the gc docs): no collections while it starts (its imports,
+    # the spec, the design: some 60 young-generation collections of objects that all stay, 6-10 ms of CPU before the
+    # first trial), then what the worker processes inherit frozen, out of their collections and this process's
+    collecting = gc.isenabled()
+    gc.disable()
+    try:
+        return _campaign(args, collecting)
+    finally:
+        if collecting:
+            gc.enable()
+
+
+def _campaign(args: argparse.Namespace, collecting: bool) -> int:
     from rtctl.campaign.engine import Engine
 
     if args.trials is not None and args.trials < 1:
@@ -79,6 +104,11 @@ def main(args: argparse.Namespace) -> int:
     started = time.monotonic()
     interrupted = False
     with engine:            # a scheduler is connected to here, once the spec and the outputs are checked
+        frozen = engine.pool is not None and not gc.get_freeze_count()
+        if frozen:          # the worker processes are forked at the first trial
+            gc.freeze()
+        if collecting:
+            gc.enable()
         print(f"campaign {campaign.spec.name}: {len(trials)} trials of {campaign.spec.duration:g} s "
               f"({', '.join(campaign.controllers)}) on {campaign.profile.name}, {engine.describe()}; "
               f"results {output}", file=sys.stderr)
@@ -88,11 +118,15 @@ def main(args: argparse.Namespace) -> int:
             interrupted = True
         finally:
             bar.close()
-    rows = summary.rows_of(read_results(output), trials)
+            if frozen:      # forked: this process's objects back in its collections (a test, a notebook runs on)
+                gc.unfreeze()
     if interrupted:
+        found = read_results(output)
+        rows = summary.rows_of(found.to_pylist() if found is not None else (), {t.id: t.index for t in trials})
         print(f"interrupted: {len(rows)} of {len(trials)} trials are in {output}; run the same command again "
               f"to resume", file=sys.stderr)
         return 130
+    rows = outcome.rows
     elapsed = time.monotonic() - started
     print(f"{outcome.ran} trials run in {elapsed:.1f} s ({outcome.skipped} already in {output}), "
           f"{outcome.failed} failed to run")
