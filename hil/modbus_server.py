@@ -72,9 +72,9 @@ class ModbusDrive:
         self.start = start = min(a for a, _ in spans)
         self.count = max(a + w for a, w in spans) - start
         self._image = [0] * self.count
-        #: (offset in the image, register type, word order) of each input and output register
-        self._input_words = tuple((r.address - start, r.type, r.word_order) for r in self._inputs)
-        self._output_words = tuple((r.address - start, r.type, r.word_order) for r in self._outputs)
+        #: where in the image each input and output register sits, and its coding
+        self._input_words = codecs.RegisterLayout([(r.address - start, r.type, r.word_order) for r in self._inputs])
+        self._output_words = codecs.RegisterLayout([(r.address - start, r.type, r.word_order) for r in self._outputs])
         #: offsets in the image of the single-word registers (None: not in the map)
         self._status = None if params.status_word is None else params.status_word.address - start
         self._counter = None if params.counter is None else params.counter - start
@@ -83,13 +83,13 @@ class ModbusDrive:
         self._beat = None if params.heartbeat is None else params.heartbeat - start
         #: image offsets [low, high) the input registers span (a write there is overwritten by the next read) and
         #: the output registers span (decoded again only when a word in it changed)
-        self._in_span = _span(self._input_words)
-        self._out_span = _span(self._output_words)
-        #: the raw inputs last encoded into the image (None each: none is there); the output words last decoded
+        self._in_span = self._input_words.span
+        self._out_span = self._output_words.span
+        #: the raw inputs last encoded into the image (None: none is there); the output words last decoded
         #: and their raw values
-        self._unencoded = (None,) * len(self._input_words)
-        self._encoded: tuple[float | None, ...] = self._unencoded
+        self._encoded: tuple[float, ...] | None = None
         self._decoded: tuple[list[int] | None, tuple[float, ...]] = (None, ())
+        self._raw_outputs = [0.0] * len(self._outputs)
         if params.control_word is not None:
             emulator.set_enabled(False)
         self.requests = 0
@@ -112,11 +112,8 @@ class ModbusDrive:
         encoder counts (sampled now), status word, sample counter."""
         image, emulator = self._image, self.emulator
         raw, encoded = emulator.raw_inputs(), self._encoded
-        if raw is not encoded:   # a new sample (the same one is the same tuple): its changed values encoded
-            encode = codecs.encode
-            for value, old, (offset, kind, order) in zip(raw, encoded, self._input_words):
-                if value != old:
-                    encode(value, kind, order, image, offset)
+        if raw is not encoded:   # a new sample (the same one is the same tuple): encoded into the image
+            self._input_words.encode(raw, image)
             self._encoded = raw
         if self._status is not None:
             word = STATUS_ENABLED if emulator.enabled else STATUS_DISABLED
@@ -139,7 +136,7 @@ class ModbusDrive:
         image[first:end] = values
         low, high = self._in_span
         if first < high and low < end:
-            self._encoded = self._unencoded   # input words written: the next read encodes its sample again
+            self._encoded = None   # input words written: the next read encodes its sample again
         timeout = self._timeout
         if timeout is not None and first <= timeout < end:
             emulator.watchdog.arm(image[timeout] * self.params.comm_timeout.resolution)
@@ -148,8 +145,8 @@ class ModbusDrive:
         low, high = self._out_span
         words, raw = self._decoded
         if image[low:high] != words:
-            decode = codecs.decode
-            raw = tuple([float(decode(image, offset, kind, order)) for offset, kind, order in self._output_words])
+            self._output_words.decode(image, self._raw_outputs)
+            raw = tuple(self._raw_outputs)
             self._decoded = (image[low:high], raw)
         if self._control is not None:
             control, word = self.params.control_word, image[self._control]
@@ -157,13 +154,6 @@ class ModbusDrive:
                 emulator.reset_fault()
             emulator.set_enabled(word == control.enable)
         emulator.command(raw)
-
-
-def _span(words: Sequence[tuple[int, str, str]]) -> tuple[int, int]:
-    """The image offsets [low, high) that (offset, register type, word order) registers cover; (0, 0) for none."""
-    if not words:
-        return 0, 0
-    return min(o for o, _, _ in words), max(o + codecs.width(kind) for o, kind, _ in words)
 
 
 def free_port(host: str) -> int:

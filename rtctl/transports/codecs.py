@@ -7,11 +7,14 @@ Encoding rounds to the nearest integer and saturates to the type's range (a
 command beyond the range is clamped, never wrapped into the opposite sign);
 decoding is exact.
 
-The functions take and fill plain lists so the scan allocates nothing.
+A :class:`RegisterLayout` resolves where and how each channel of a register
+block is coded once, when the link is built; a scan then encodes or decodes
+all the block's channels in one call, on plain lists, allocating nothing.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Literal
 
 from rtctl.errors import ConfigError
@@ -43,28 +46,50 @@ def saturate(value: float, register_type: str) -> int:
     return low if number < low else high if number > high else number
 
 
-def encode(value: float, register_type: str, word_order: str, words: list[int], offset: int) -> None:
-    """Write ``value`` (raw units) into ``words[offset:offset + width]`` as register words."""
-    number = saturate(value, register_type) & 0xFFFFFFFF
-    if TYPES[register_type][0] == 1:
-        words[offset] = number & 0xFFFF
-        return
-    high, low = number >> 16, number & 0xFFFF
-    if word_order == "big":
-        words[offset], words[offset + 1] = high, low
-    else:
-        words[offset], words[offset + 1] = low, high
+class RegisterLayout:
+    """The raw values of a block's channels <-> the block's register words, every channel in one call.
 
+    Each channel's place and coding (offset, type, word order) is resolved
+    once, here: a scan's :meth:`decode` and :meth:`encode` only index words
+    and do the arithmetic.
 
-def decode(words: list[int], offset: int, register_type: str, word_order: str) -> int:
-    """The integer stored in ``words[offset:offset + width]``."""
-    if TYPES[register_type][0] == 1:
-        number = words[offset] & 0xFFFF
-        if register_type == "int16" and number & 0x8000:
-            number -= 0x10000
-        return number
-    first, second = words[offset] & 0xFFFF, words[offset + 1] & 0xFFFF
-    number = (first << 16) | second if word_order == "big" else (second << 16) | first
-    if register_type == "int32" and number & 0x80000000:
-        number -= 0x100000000
-    return number
+    Parameters
+    ----------
+    registers
+        ``(offset in the block's words, register type, word order)`` of each
+        channel, in channel order; raw values are in the channel's raw units.
+    """
+
+    def __init__(self, registers: Sequence[tuple[int, str, str]]) -> None:
+        decoding, encoding = [], []
+        for channel, (offset, register_type, word_order) in enumerate(registers):
+            size = width(register_type)
+            if size == 1:
+                high, low = -1, offset
+            elif word_order == "big":
+                high, low = offset, offset + 1
+            else:
+                high, low = offset + 1, offset
+            bits = 16 * size
+            sign = 1 << (bits - 1) if register_type.startswith("int") else 0
+            decoding.append((channel, high, low, sign, 1 << bits))
+            encoding.append((register_type, high, low))
+        self._decoding = tuple(decoding)
+        self._encoding = tuple(encoding)
+        #: the word offsets [first, end) the channels cover ((0, 0) for none)
+        self.span = ((min(o for o, _, _ in registers), max(o + width(t) for o, t, _ in registers))
+                     if registers else (0, 0))
+
+    def decode(self, words: Sequence[int], raw: list[float]) -> None:
+        """Fill ``raw[i]`` with channel ``i``'s value (exact, as a float) from ``words``."""
+        for channel, high, low, sign, modulus in self._decoding:
+            number = words[low] & 0xFFFF if high < 0 else (words[high] & 0xFFFF) << 16 | words[low] & 0xFFFF
+            raw[channel] = float(number - modulus if number & sign else number)
+
+    def encode(self, raw: Sequence[float], words: list[int]) -> None:
+        """Write each channel's value from ``raw`` into ``words``, rounded and saturated (:func:`saturate`)."""
+        for value, (register_type, high, low) in zip(raw, self._encoding):
+            number = saturate(value, register_type) & 0xFFFFFFFF
+            words[low] = number & 0xFFFF
+            if high >= 0:
+                words[high] = number >> 16

@@ -184,8 +184,8 @@ class ModbusTransport(FieldTransport):
         if params.combined and (self.read_block is None or self.write_block is None):
             raise ConfigError(f"io.links.{kind}.combined: FC23 needs both input and output registers")
         rb, wb = self.read_block, self.write_block
-        self._in_layout = tuple((rb.offset(r.address), r.type, r.word_order) for r in self._in)
-        self._out_layout = tuple((wb.offset(r.address), r.type, r.word_order) for r in self._out)
+        self._in_layout = codecs.RegisterLayout([(rb.offset(r.address), r.type, r.word_order) for r in self._in])
+        self._out_layout = codecs.RegisterLayout([(wb.offset(r.address), r.type, r.word_order) for r in self._out])
         self._status_offset = rb.offset(params.status_word.address) if params.status_word else -1
         self._fault_mask = params.status_word.fault_mask if params.status_word else 0
         self._counter_offset = rb.offset(params.counter) if params.counter is not None else -1
@@ -193,14 +193,14 @@ class ModbusTransport(FieldTransport):
         self._words = [0] * (wb.count if wb else 0)
         if params.control_word is not None:
             self._words[wb.offset(params.control_word.address)] = params.control_word.enable
-        for value, (offset, kind, order) in zip(safe_raw, self._out_layout):
-            codecs.encode(value, kind, order, self._words, offset)
+        self._out_layout.encode(safe_raw, self._words)
         self._stale = StaleCounter(params.stale_cycles)
         # the scan's requests, packed in place each scan (rtctl.transports.modbus_pdu)
         self._fc16_request = modbus_pdu.WriteRequest(wb.start, wb.count) if wb else None
         self._fc23_request = modbus_pdu.WriteRequest(wb.start, wb.count, rb.start, rb.count) if wb and rb else None
         self._fc3_request = modbus_pdu.read_request(rb.start, rb.count) if rb else b""
         self._reply = modbus_pdu.RegisterReply(rb.count if rb else 0)
+        self._unit = params.device_id
         self._wire: Any = None
         #: s this scan's FC3 took of the I/O budget it shares with the FC16 after it
         self._read_took = 0.0
@@ -323,15 +323,17 @@ class ModbusTransport(FieldTransport):
         wire = self._wire
         late_before, tries, wait = wire.late, 0, self.timeout
         while True:
-            status, reply = self._transact(pdu, min(wait, max(self.timeout, give_up - time.monotonic())))
+            asked = time.monotonic()
+            status, reply = self._transact(pdu, min(wait, max(self.timeout, give_up - asked)))
+            took = time.monotonic() - asked
             tries += 1
             wait *= 2.0   # a slow drive still gets through set-up; the scan then books its timeouts
             if status == Status.DEVICE_EXCEPTION:
                 return None
             if status == Status.OK:
-                if wire.last_reply_time > self.timeout and not self._slow_said:
+                if took > self.timeout and not self._slow_said:
                     self._slow_said = True
-                    self.warnings.append(f"{self.describe()} answered {what} in {wire.last_reply_time * 1e3:.1f} ms, "
+                    self.warnings.append(f"{self.describe()} answered {what} in {took * 1e3:.1f} ms, "
                                          f"longer than the I/O budget of {self.timeout * 1e3:g} ms (io_budget x "
                                          f"scan.period): expect timeouts and late replies in the scan")
                 return reply
@@ -437,27 +439,35 @@ class ModbusTransport(FieldTransport):
         if wire is None:
             return Status.DISCONNECTED, None
         self._exception = 0
-        status, reply = wire.transact(self.params.device_id, pdu, self.timeout if timeout is None else timeout)
+        status, reply = wire.transact(self._unit, pdu, self.timeout if timeout is None else timeout)
         if status == Status.DEVICE_EXCEPTION:
-            self._exception = code = reply[1] if len(reply) > 1 else 0
-            self.last_device_error = f"{exception_text(code)} to FC{reply[0] & 0x7F}"
+            self._device_exception(reply)
         return status, reply
 
+    def _device_exception(self, reply: bytes) -> None:
+        """Name the exception a device answered with (``reply``: its exception PDU)."""
+        self._exception = code = reply[1] if len(reply) > 1 else 0
+        self.last_device_error = f"{exception_text(code)} to FC{reply[0] & 0x7F}"
+
     def _read(self, t: float, raw_inputs: list[float]) -> Status:
+        # the scan's transaction straight on the wire (not through _transact: two Python calls fewer a scan)
+        wire = self._wire
+        if wire is None:
+            return Status.DISCONNECTED
         if self.combined:
-            status, reply = self._transact(self._fc23())
+            status, reply = wire.transact(self._unit, self._fc23_request.pack(self._words), self.timeout)
         else:
             started = time.monotonic()
-            status, reply = self._transact(self._fc3_request)
+            status, reply = wire.transact(self._unit, self._fc3_request, self.timeout)
             self._read_took = time.monotonic() - started
         if status:
+            if status == Status.DEVICE_EXCEPTION:
+                self._device_exception(reply)
             return status
         words = self._reply.unpack(reply)
         if words is None:
             return Status.CRC_ERROR
-        decode = codecs.decode
-        for i, (offset, kind, order) in enumerate(self._in_layout):
-            raw_inputs[i] = float(decode(words, offset, kind, order))
+        self._in_layout.decode(words, raw_inputs)
         if self._status_offset >= 0:
             self.status_word = words[self._status_offset]
             if self.status_word & self._fault_mask:
@@ -470,9 +480,7 @@ class ModbusTransport(FieldTransport):
 
     def _write(self, t: float, raw_outputs: Sequence[float]) -> Status:
         words = self._words
-        encode = codecs.encode
-        for value, (offset, kind, order) in zip(raw_outputs, self._out_layout):
-            encode(value, kind, order, words, offset)
+        self._out_layout.encode(raw_outputs, words)
         beat = self._heartbeat_offset
         if beat >= 0:   # the life word: a new value every scan, so the drive sees the runtime itself scanning
             words[beat] = (words[beat] + 1) & 0xFFFF

@@ -11,13 +11,19 @@ Modbus) is a CRC error.
 
 Both classes do blocking I/O with an explicit deadline and never raise
 inside the scan: :meth:`Wire.transact` returns ``(Status, reply PDU or
-None)``.  TCP's hot path is lean: the MBAP header is packed into one
-preallocated buffer and sent with the PDU in one ``sendmsg``, the socket is
-drained before a request only while a timed-out request may still be
-answered (otherwise nothing can be waiting but a frame no one asked for,
-which the reply check finds just the same), and one ``select`` + one
-``recv_into`` (a preallocated chunk) take a reply that arrives whole; the
-reply PDU is the one object made per transaction.
+None)``.  TCP's hot path is lean: the MBAP header and the PDU go out as one
+buffer in one ``send``; the socket is drained before a request only while a
+timed-out request may still be answered (otherwise nothing can be waiting
+but a frame no one asked for, which the reply check finds just the same); a
+reply that arrives whole is read by one ``recv_into`` (a preallocated chunk)
+and checked in the chunk, its PDU the one object made per transaction.
+While replies have been there by the time the send returned (a device on
+the same host that answers at once, as ``rtctl hil serve`` does on a busy
+CPU), the wire looks with that ``recv_into`` before it waits; once a look
+finds nothing it waits in ``select`` first (to the µs of the deadline), and
+looks first again after :data:`LOOK_AGAIN` exchanges.  The socket stays
+non-blocking: a socket timeout would poll in whole ms and ``SO_RCVTIMEO``
+in kernel ticks, both coarser than an I/O budget of a fraction of a ms.
 """
 
 from __future__ import annotations
@@ -35,6 +41,8 @@ MBAP = struct.Struct(">HHHB")
 REMEMBERED = 64
 #: s a timed-out RTU request is still owed its reply (a slave that takes longer dropped it)
 OWED_FOR = 1.0
+#: TCP: after a look for the reply right after the send found nothing, exchanges that wait before they look again
+LOOK_AGAIN = 16
 
 
 def crc16(data: bytes | bytearray) -> int:
@@ -65,8 +73,6 @@ class Wire:
         self.late = 0
         self.late_by = 0.0
         self.late_what = ""
-        #: s the current request had been waiting when its reply came (last OK transaction)
-        self.last_reply_time = 0.0
 
     def _late(self, what: str, by: float) -> None:
         self.late += 1
@@ -90,13 +96,17 @@ class TcpWire(Wire):
         self.sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         self.sock.setblocking(False)
         self._tid = 0
-        self._header = bytearray(MBAP.size)
+        #: bytes of a reply not taken yet (a partial one, or what followed a late one); empty between transactions
         self._buffer = bytearray()
         self._readable = (self.sock.fileno(),)
         self._chunk = bytearray(4096)
         self._chunk_view = memoryview(self._chunk)
         #: transaction id -> (function, deadline) of requests that timed out
         self._timed_out: dict[int, tuple[int, float]] = {}
+        #: look for the reply as soon as the send returns (it was there last time), else wait for it first;
+        #: exchanges that waited since a look found nothing
+        self._look_first = True
+        self._waited = 0
         self.connected = True
 
     def close(self) -> None:
@@ -110,86 +120,95 @@ class TcpWire(Wire):
         if not self.connected:
             return Status.DISCONNECTED, None
         self._tid = tid = self._tid % 0xFFFF + 1
+        monotonic = time.monotonic
+        deadline = monotonic() + timeout
         timed_out = self._timed_out
-        if timed_out:
-            timed_out.pop(tid, None)
-        started = time.monotonic()
-        deadline = started + timeout
+        buffer = self._buffer
+        chunk = self._chunk
         try:
             if timed_out:
-                self._collect(0.0)   # replies that came since the last transaction are late: counted now
-            MBAP.pack_into(self._header, 0, tid, 0, len(pdu) + 1, unit)
-            self._send(pdu, deadline)
-            buffer = self._buffer
+                timed_out.pop(tid, None)
+                self._drain()   # replies that came since the last transaction are late: counted now
+            frame = MBAP.pack(tid, 0, len(pdu) + 1, unit) + pdu
+            try:
+                sent = self.sock.send(frame)
+            except BlockingIOError:
+                sent = 0
+            if sent != len(frame):
+                self._send_rest(frame, sent, deadline)
+            if buffer:   # late replies drained before the request, or what followed the last reply
+                status, reply = self._take(tid)
+                if status is not None:
+                    return status, reply
+            look = self._look_first
+            if not look:
+                self._waited += 1
+                if self._waited == LOOK_AGAIN:   # the next exchange looks first again
+                    self._waited = 0
+                    self._look_first = True
             while True:
-                if len(buffer) >= 7:   # an MBAP header's worth: there may be a reply to take
-                    status, reply = self._take(tid)
-                    if status is not None:
-                        if status == Status.OK:
-                            self.last_reply_time = time.monotonic() - started
-                        return status, reply
-                if not self._collect(deadline - time.monotonic()):
-                    break
+                if look:   # the reply may be there already: one recv, no select
+                    look = False
+                    try:
+                        got = self.sock.recv_into(chunk)
+                    except (BlockingIOError, InterruptedError):
+                        self._look_first = False   # not there: from now on wait first
+                        continue
+                else:
+                    left = deadline - monotonic()
+                    if not select.select(self._readable, (), (), left if left > 0.0 else 0.0)[0]:
+                        break
+                    try:
+                        got = self.sock.recv_into(chunk)
+                    except (BlockingIOError, InterruptedError):
+                        continue   # readable but nothing there (a spurious wake-up): wait again
+                if not got:
+                    raise ConnectionError("closed by the device")
+                if not buffer and got >= 8:   # a chunk that may be this request's whole reply, and only that
+                    transaction, protocol, length, _ = MBAP.unpack_from(chunk)
+                    if transaction == tid and got == 6 + length and protocol == 0 and length <= 254:
+                        reply = chunk[7:got]
+                        return (Status.DEVICE_EXCEPTION if reply[0] & 0x80 else Status.OK), reply
+                buffer += self._chunk_view[:got]
+                status, reply = self._take(tid)
+                if status is not None:
+                    return status, reply
         except (ConnectionError, OSError):
             self.close()
             return Status.DISCONNECTED, None
-        if len(self._buffer) >= 7:
-            transaction = MBAP.unpack_from(self._buffer)[0]
-            if transaction not in self._timed_out:   # our reply (or no one's) with a length that does not fit
-                self._buffer.clear()
+        if len(buffer) >= 7:
+            transaction = MBAP.unpack_from(buffer)[0]
+            if transaction not in timed_out:   # our reply (or no one's) with a length that does not fit
+                buffer.clear()
                 return Status.CRC_ERROR, None
-        self._timed_out[tid] = (pdu[0], deadline)
-        while len(self._timed_out) > REMEMBERED:
-            del self._timed_out[next(iter(self._timed_out))]
+        timed_out[tid] = (pdu[0], deadline)
+        while len(timed_out) > REMEMBERED:
+            del timed_out[next(iter(timed_out))]
         return Status.TIMEOUT, None
 
-    def _send(self, pdu: bytes | bytearray, deadline: float) -> None:
-        """The header and ``pdu`` in one ``sendmsg``; what a full socket buffer left, in a loop until ``deadline``."""
-        try:
-            sent = self.sock.sendmsg((self._header, pdu))
-        except BlockingIOError:
-            sent = 0
-        if sent == len(self._header) + len(pdu):
-            return
-        view = memoryview(bytes(self._header) + bytes(pdu))[sent:]
+    def _send_rest(self, frame: bytes, sent: int, deadline: float) -> None:
+        """What a full socket buffer left of ``frame`` after ``sent`` bytes, in a loop until ``deadline``."""
+        view = memoryview(frame)[sent:]
         while view:
+            if time.monotonic() >= deadline:
+                raise TimeoutError("send")
+            select.select((), (self.sock,), (), max(0.0, deadline - time.monotonic()))
             try:
                 sent = self.sock.send(view)
             except BlockingIOError:
                 sent = 0
             view = view[sent:]
-            if view:
-                if time.monotonic() >= deadline:
-                    raise TimeoutError("send")
-                select.select((), (self.sock,), (), max(0.0, deadline - time.monotonic()))
 
-    def _collect(self, wait: float) -> bool:
-        """Read what has arrived, waiting up to ``wait`` s for the first bytes; False when nothing came.
-
-        After a wait, one ``recv``: a reply that came whole is all there is (the
-        caller collects again for the rest of a partial one).
-        """
-        if wait > 0.0:
-            if not select.select(self._readable, (), (), wait)[0]:
-                return False
+    def _drain(self) -> None:
+        """Take into the buffer what has arrived, without waiting."""
+        while True:
             try:
                 got = self.sock.recv_into(self._chunk)
             except (BlockingIOError, InterruptedError):
-                return True   # readable but nothing there (a spurious wake-up): wait again
+                return
             if not got:
                 raise ConnectionError("closed by the device")
             self._buffer += self._chunk_view[:got]
-            return True
-        got = False
-        while True:
-            try:
-                chunk = self.sock.recv(4096)
-            except (BlockingIOError, InterruptedError):
-                return got
-            if not chunk:
-                raise ConnectionError("closed by the device")
-            self._buffer += chunk
-            got = True
 
     def _take(self, tid: int) -> tuple[Status | None, bytearray | None]:
         """This request's reply from the buffer, discarding (and counting) late ones; (None, None) when not yet."""
@@ -284,8 +303,6 @@ class RtuWire(Wire):
                 status, reply = self._take(unit, pdu[0])
                 if status is not None:
                     if status == Status.CRC_ERROR or not owed:
-                        if status == Status.OK:
-                            self.last_reply_time = time.monotonic() - started
                         return status, reply
                     if held is not None:   # a second frame came: the one held answered an earlier request
                         self._count_late(held[1][0] & 0x7F, time.monotonic())
@@ -300,8 +317,6 @@ class RtuWire(Wire):
             return Status.DISCONNECTED, None
         if held is not None:   # the last frame of the budget is this request's; the line is in step again
             owed.clear()
-            if held[0] == Status.OK:
-                self.last_reply_time = time.monotonic() - started
             return held
         owed.append((pdu[0], deadline))
         return Status.TIMEOUT, None

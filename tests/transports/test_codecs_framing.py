@@ -21,10 +21,25 @@ from rtctl.transports.link import StaleCounter, parse_url
     ("uint32", "little", 100000, [100000 & 0xFFFF, 100000 >> 16]),
 ])
 def test_register_codecs_round_trip(kind, order, value, words):
+    layout = codecs.RegisterLayout([(0, kind, order)])
     out = [0] * codecs.width(kind)
-    codecs.encode(value, kind, order, out, 0)
+    layout.encode([value], out)
     assert out == words
-    assert codecs.decode(out, 0, kind, order) == value
+    raw = [0.0]
+    layout.decode(out, raw)
+    assert raw == [value]
+
+
+def test_a_layout_codes_each_channel_at_its_own_offset_in_channel_order():
+    # channels listed out of address order, a gap between them, 32-bit values in both word orders
+    layout = codecs.RegisterLayout([(5, "int16", "big"), (0, "int32", "little"), (2, "uint32", "big")])
+    words = [0] * 6
+    layout.encode([-3.0, -70000.0, 0x12345678], words)
+    assert words == [(-70000) & 0xFFFF, ((-70000) >> 16) & 0xFFFF, 0x1234, 0x5678, 0, 0xFFFD]
+    raw = [0.0] * 3
+    layout.decode(words, raw)
+    assert raw == [-3.0, -70000.0, float(0x12345678)]
+    assert layout.span == (0, 6)
 
 
 def test_encoding_rounds_and_saturates_instead_of_wrapping():

@@ -16,7 +16,7 @@ import threading
 import pytest
 
 from rtctl.transports.base import Status
-from rtctl.transports.modbus_wire import MBAP, RtuWire, TcpWire, crc16
+from rtctl.transports.modbus_wire import LOOK_AGAIN, MBAP, RtuWire, TcpWire, crc16
 
 from rtctl_hil.pty_pair import Pty
 
@@ -79,6 +79,52 @@ def test_tcp_a_damaged_header_is_a_crc_error_and_an_exception_is_named(tcp):
         thread.join()
         assert status == expected
     assert wire.late == 0
+
+
+def _answer_after_the_request(device: socket.socket, frame: bytes) -> threading.Thread:
+    """A thread that sends ``frame`` once the next request has arrived."""
+    thread = threading.Thread(target=lambda: (_request(device), device.sendall(frame)))
+    thread.start()
+    return thread
+
+
+def test_tcp_a_reply_there_before_the_send_returns_and_one_that_comes_later_are_both_taken(tcp):
+    # the wire looks for a reply as soon as its send returns while replies have been there, and waits first for
+    # LOOK_AGAIN exchanges after a look found nothing: every order, over more than that many exchanges
+    wire, device = tcp
+    for tid in range(1, 3 * LOOK_AGAIN + 2):
+        frame = MBAP.pack(tid, 0, 7, 1) + _reply((tid, 7))
+        if tid % 4 == 0:   # the device answers only after the request came
+            thread = _answer_after_the_request(device, frame)
+            status, pdu = wire.transact(1, READ, 2.0)
+            thread.join()
+        else:   # the reply is in the socket before the request is sent
+            device.sendall(frame)
+            status, pdu = wire.transact(1, READ, 2.0)
+            assert _request(device) == tid
+        assert (status, pdu) == (Status.OK, _reply((tid, 7))), tid
+    assert wire.late == 0
+
+
+@pytest.mark.parametrize("first", [5, 9], ids=["part-of-the-header", "header-and-part-of-the-pdu"])
+def test_tcp_a_reply_in_two_segments_is_taken_whole(tcp, first):
+    wire, device = tcp
+    frame = MBAP.pack(1, 0, 7, 1) + _reply((5, 6))
+    device.sendall(frame[:first])   # there at the first look; the rest only after the request came
+    thread = _answer_after_the_request(device, frame[first:])
+    status, pdu = wire.transact(1, READ, 2.0)
+    thread.join()
+    assert (status, pdu) == (Status.OK, _reply((5, 6)))
+
+
+def test_tcp_a_request_the_socket_cannot_take_within_the_budget_is_a_lost_link(tcp):
+    # the device reads nothing: long requests time out unanswered until the socket buffers are full, and the
+    # rest of the next one waits for room until its deadline
+    wire, device = tcp
+    wire.sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, 4096)
+    statuses = [wire.transact(1, bytes(65000), 0.001)[0] for _ in range(2000) if wire.connected]
+    assert set(statuses[:-1]) == {Status.TIMEOUT} and statuses[-1] == Status.DISCONNECTED, statuses[-3:]
+    assert not wire.connected
 
 
 def _rtu(frame: bytes) -> bytes:
