@@ -128,7 +128,7 @@ class TcpWire(Wire):
         try:
             if timed_out:
                 timed_out.pop(tid, None)
-                self._drain()   # replies that came since the last transaction are late: counted now
+                self._drain()   # replies that came since the last transaction: late, counted after the send
             frame = MBAP.pack(tid, 0, len(pdu) + 1, unit) + pdu
             try:
                 sent = self.sock.send(frame)
