@@ -441,28 +441,18 @@ class ModbusTransport(FieldTransport):
         self._exception = 0
         status, reply = wire.transact(self._unit, pdu, self.timeout if timeout is None else timeout)
         if status == Status.DEVICE_EXCEPTION:
-            self._device_exception(reply)
+            self._exception = code = reply[1] if len(reply) > 1 else 0
+            self.last_device_error = f"{exception_text(code)} to FC{reply[0] & 0x7F}"
         return status, reply
 
-    def _device_exception(self, reply: bytes) -> None:
-        """Name the exception a device answered with (``reply``: its exception PDU)."""
-        self._exception = code = reply[1] if len(reply) > 1 else 0
-        self.last_device_error = f"{exception_text(code)} to FC{reply[0] & 0x7F}"
-
     def _read(self, t: float, raw_inputs: list[float]) -> Status:
-        # the scan's transaction straight on the wire (not through _transact: two Python calls fewer a scan)
-        wire = self._wire
-        if wire is None:
-            return Status.DISCONNECTED
         if self.combined:
-            status, reply = wire.transact(self._unit, self._fc23_request.pack(self._words), self.timeout)
+            status, reply = self._transact(self._fc23())
         else:
             started = time.monotonic()
-            status, reply = wire.transact(self._unit, self._fc3_request, self.timeout)
+            status, reply = self._transact(self._fc3_request)
             self._read_took = time.monotonic() - started
         if status:
-            if status == Status.DEVICE_EXCEPTION:
-                self._device_exception(reply)
             return status
         words = self._reply.unpack(reply)
         if words is None:

@@ -23,8 +23,8 @@ squares: the rod does not change while it runs).  In the PLC's instructions:
 * the least-squares rung (two +F sums and a /F).
 
 **When it takes samples**: while the pendulum swings (the flow runs this rung
-while its zoning is in the pendulum region and calls :meth:`FrequencyRung.hold`
-while it balances).  By the catch the estimate is within 0.1 % of the rod's
+unless its previous scan was in the inverted region, and calls
+:meth:`FrequencyRung.hold` while it balances).  By the catch the estimate is within 0.1 % of the rod's
 ω0²; in balance the angle moves by milliradians, the regressor is mostly the
 cart's acceleration, which there is the controllers' reaction to the measured
 angle with its quantisation and noise, and the plain least squares drifted
@@ -98,20 +98,22 @@ class FrequencyRung(Block):
     def reset(self) -> None:
         """Forget every sample: back to the nominal ω0²."""
         self.rls.reset()
-        for lag in self.lags:
-            lag.reset()
+        self._restart()
         self.omega0_sq = self.nominal
         self.trusted = False
         self._angle = self._position = self._angle_rate = self._position_rate = self._dt = 0.0
-        self._scans = 0
 
     def hold(self) -> float:
         """A scan without a sample: the ω0² in use (s⁻²) held; the next :meth:`update` starts over from its sample."""
         if self._scans:
-            self._scans = 0
-            for lag in self.lags:
-                lag.reset()
+            self._restart()
         return self.omega0_sq
+
+    def _restart(self) -> None:
+        """The next :meth:`update` primes the differences again, and the lags start from 0; the sums stay."""
+        self._scans = 0
+        for lag in self.lags:
+            lag.reset()
 
     def update(self, angle: float, position: float, h: float) -> float:
         """One scan (θ in rad, x in m, scan time h in s): the ω0² the energy rung uses, s⁻²."""
