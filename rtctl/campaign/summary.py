@@ -84,8 +84,9 @@ def table(campaign: Campaign, rows: list[dict], spec_path: str, worst: int = 3) 
 
 def median(values: list[float]) -> float:
     """The median, as ``numpy.median`` gives it (the mean of the middle two of an even count; NaN when one is NaN),
-    without ``numpy.ma``, which ``numpy.median`` imports at its first call: 9-16 ms at the end of every campaign."""
-    return math.nan if any(math.isnan(v) for v in values) else float(statistics.median(values))
+    without ``numpy.ma``, which ``numpy.median`` imports at its first call: 9-16 ms at the end of every campaign.
+    A zero median is +0.0, as numpy's mean makes it (``statistics`` keeps -0.0: the ``+ 0.0``)."""
+    return math.nan if any(math.isnan(v) for v in values) else float(statistics.median(values)) + 0.0
 
 
 def worst_cases(rows: list[dict], balance: str, count: int) -> list[dict]:
