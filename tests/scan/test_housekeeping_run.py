@@ -77,7 +77,7 @@ def test_the_scan_process_runs_one_python_thread_with_log_status_hmi_and_dashboa
         dump = subprocess.run([str(PY_SPY), "dump", "--pid", str(run.pid)], capture_output=True, text=True,
                               timeout=60)
         assert dump.returncode == 0, dump.stderr
-        threads = re.findall(r"^Thread \d+ \(\w+\): \"([^\"]*)\"", dump.stdout, re.M)
+        threads = re.findall(r"^Thread \d+ \([\w+]+\): \"([^\"]*)\"", dump.stdout, re.M)
         assert threads == ["MainThread"], dump.stdout
     finally:
         run.send_signal(signal.SIGINT)
