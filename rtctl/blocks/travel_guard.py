@@ -78,7 +78,9 @@ class TravelGuard(Block):
         self.reaction_time = TIME.check(self.name, "reaction_time", reaction_time)
         self.speed_filter = TIME.check(self.name, "speed_filter", speed_filter)
         self._ramp = Ramp(self.deceleration, name=f"{self.name} braking ramp")
-        self._speed_lag = FirstOrderLag(self.speed_filter, name=f"{self.name} speed filter")
+        #: the speed's lag; None unfiltered (``speed_filter`` 0: the difference is the speed, no call per scan)
+        self._speed_lag = (FirstOrderLag(self.speed_filter, name=f"{self.name} speed filter")
+                           if self.speed_filter > 0.0 else None)
         #: the stopping distance's two factors, s and s^2/m: v·reach + v·|v|·half_inverse
         self._reach = self.reaction_time + self.speed_filter
         self._half_inverse = 1.0 / (2.0 * self.deceleration)
@@ -88,7 +90,8 @@ class TravelGuard(Block):
         """Clear the trip and the speed estimate (the next scan is a first scan)."""
         #: speed estimate, m/s; where the axis would stop braking now, m
         self.speed = 0.0
-        self._speed_lag.reset(0.0)
+        if self._speed_lag is not None:
+            self._speed_lag.reset(0.0)
         self.stop_position = 0.0
         self.tripped = False
         #: position and speed estimate at the trip, m and m/s
@@ -114,10 +117,16 @@ class TravelGuard(Block):
         last = self._last
         self._last = position
         if last == last and dt > 0.0:
-            self.speed = v = self._speed_lag.update((position - last) / dt, dt)
+            v = (position - last) / dt
+            lag = self._speed_lag
+            if lag is not None:
+                v = lag.update(v, dt)
+            self.speed = v
         else:
             v = self.speed
-        self.stop_position = stop = position + v * self._reach + v * abs(v) * self._half_inverse
+        squared = v * v          # v·|v| below: -(v·v) is v·(-v) exactly, a NaN stays NaN
+        self.stop_position = stop = (position + v * self._reach
+                                     + (squared if v >= 0.0 else -squared) * self._half_inverse)
         limit = self.limit
         if -limit < stop < limit and -limit < position < limit:
             return False
