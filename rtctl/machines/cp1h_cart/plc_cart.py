@@ -275,14 +275,14 @@ class PlcSwingBalance(BlockSet, Program):
             speed = guard.command
         else:
             angle = self.angle_scale.update(rung.word)
-            # rung 2: ω0² identified while the pendulum swings (the previous scan's region; held while it
-            # balances), angle rate and energy, zoning
+            # rung 2: ω0² identified while the pendulum swings (the previous scan's region; held from the
+            # scan it enters the inverted region, rung 3b, while it balances), angle rate and energy, zoning
             pump = self.pump
             identify = self.frequency_rung
-            if self.region == INVERTED:
-                pump.omega0_sq = omega0_sq = identify.hold()
-            else:
+            if self.region != INVERTED:
                 pump.omega0_sq = omega0_sq = identify.update(angle, position, dt)
+                trace[8] = _sqrt(omega0_sq)
+                trace[9] = 1.0 if identify.trusted else 0.0
             pump.observe(angle, dt)
             zoning = self.zoning
             region = zoning.update(angle, t)
@@ -299,8 +299,10 @@ class PlcSwingBalance(BlockSet, Program):
                 mv = centre + speed / self.speed_per_count
             else:
                 # rung 3b: cart PID(190), angle PID(190) (bumpless edge), sum rung
-                if self.region == PENDULUM:
-                    pump.update(position, dt)  # the speed the swing-up would command now
+                if self.region != INVERTED:
+                    identify.hold()  # its ω0² (pump.omega0_sq, trace) stays until the pendulum swings again
+                    if self.region == PENDULUM:
+                        pump.update(position, dt)  # the speed the swing-up would command now
                 cart_mv = cart_pid.execute(True, self.cart_pv.update(position), dt)
                 if not angle_pid.active:
                     angle_pid.track(centre + pump.speed / (self.block_span * self.speed_per_count)
@@ -317,8 +319,6 @@ class PlcSwingBalance(BlockSet, Program):
             trace[5] = angle_pid.mv
             trace[6] = cart_pid.mv
             trace[7] = zoning.transitions
-            trace[8] = _sqrt(omega0_sq)
-            trace[9] = 1.0 if identify.trusted else 0.0
         # rung 4: the speed command (m/s, + toward +x) as pulse frequency and direction, limited to frequency_max
         if speed >= 0.0:
             frequency = speed / self.per_pulse
