@@ -9,12 +9,17 @@ what the swing-up rungs and the second PID(190) cost.  The travel limit is
 off in both (the recorded positions move no cart).
 
     python -m benchmarks.bench_plc_cart [--rounds 5]
-    python -m benchmarks.bench_plc_cart --against DIR [--rounds 5]
+    python -m benchmarks.bench_plc_cart --against DIR [--rounds 5] [--passes 10]
 
 ``--against DIR`` times the default flow of this tree beside the same flow of
 another checkout (``git -C /work/main archive REV | tar -x -C DIR``): one
-process per tree and round, alternating, on the same recorded inputs, and
-reports both medians and their ratio.
+process per tree and round, alternating, on the same recorded inputs (a
+warm-up pass, then ``--passes`` timed passes: one pass of 2,000 scans is
+~10 ms, shorter than the host's own slow spells, which then decided a
+process's whole figure), and reports both medians and their ratio (over every scan of every round; the
+swing-up's and the balance's scans apart too), and the ratio round by round:
+each round runs the two trees back to back, so that ratio is the one a host
+slowing down between rounds moves least.
 
 Budget: the 10 ms scan; a PLC-style program step should stay within ~10 µs median.
 """
@@ -83,8 +88,8 @@ def time_scans(program, image, inputs, dt) -> list[int]:
     return out
 
 
-#: what one process of one tree runs: this module's own prepared() and time_scans(), a warm-up pass, then a
-#: timed pass; prints ns per scan (only rtctl APIs the previous tree has too)
+#: what one process of one tree runs: this module's own prepared() and time_scans(), a warm-up pass, then
+#: ``argv[2]`` timed passes; prints ns per scan, a list per pass (only rtctl APIs the previous tree has too)
 _WORKER = "\n".join([
     "import json, math, sys, time",
     "from rtctl.profile.loader import load_profile",
@@ -94,17 +99,18 @@ _WORKER = "\n".join([
     "program, image = prepared(profile, 'plc-flow')",
     "inputs = json.load(open(sys.argv[1]))",
     "time_scans(program, image, inputs, profile.scan.period)",
-    "ns = time_scans(program, image, inputs, profile.scan.period)",
+    "ns = [time_scans(program, image, inputs, profile.scan.period) for _ in range(int(sys.argv[2]))]",
     "assert program.fault is None, program.fault",
     "print(json.dumps(ns))",
 ])
 
 
-def against(profile, other: Path, rounds: int) -> None:
-    """The default flow of this tree and of ``other``, one process per tree and round, alternating."""
+def against(profile, other: Path, rounds: int, passes: int) -> None:
+    """The default flow of this tree and of ``other``, one process per tree and round, alternating, each timing
+    ``passes`` passes over the recorded inputs."""
     here = Path(__file__).resolve().parents[1]
     trees = {"previous tree": other.resolve(), "this tree": here}
-    times: dict[str, list[list[int]]] = {name: [] for name in trees}
+    times: dict[str, list[list[list[int]]]] = {name: [] for name in trees}   # per round, per pass, ns per scan
     inputs, swing = recorded_inputs(profile)
     with tempfile.TemporaryDirectory() as folder:
         recorded = Path(folder) / "inputs.json"
@@ -112,36 +118,46 @@ def against(profile, other: Path, rounds: int) -> None:
         for _ in range(rounds):
             for name, tree in trees.items():
                 env = {**os.environ, "PYTHONPATH": str(tree)}
-                result = subprocess.run([sys.executable, "-c", _WORKER, str(recorded)], cwd=tree, env=env,
-                                        capture_output=True, text=True, check=True)
+                result = subprocess.run([sys.executable, "-c", _WORKER, str(recorded), str(passes)], cwd=tree,
+                                        env=env, capture_output=True, text=True, check=True)
                 times[name].append(json.loads(result.stdout))
-    print(f"cp1h-cart default flow (plc-flow) per scan, {rounds} alternating rounds per tree "
-          f"(measured under the shared machine's load); swing-up: the {swing} scans before the catch")
-    print(f"{'tree':<34}{'median µs':>10}{'swing-up':>9}{'p99 µs':>9}{'max µs':>9}")
-    rows = {name: figures(passes, swing) for name, passes in times.items()}
-    for name, (median, swung, p99, worst) in rows.items():
-        print(f"{name:<34}{median:>10.2f}{swung:>9.2f}{p99:>9.2f}{worst:>9.1f}   {trees[name]}")
+    print(f"cp1h-cart default flow (plc-flow) per scan, {rounds} alternating rounds per tree, {passes} passes over "
+          f"the {len(inputs)} recorded scans in each (measured under the shared machine's load); swing-up: the "
+          f"{swing} scans before the catch")
+    print(f"{'tree':<34}{'median µs':>10}{'swing-up':>9}{'balance':>9}{'p99 µs':>9}{'max µs':>9}")
+    rows = {name: figures([scans for round_ in runs for scans in round_], swing) for name, runs in times.items()}
+    for name, (median, swung, balance, p99, worst) in rows.items():
+        print(f"{name:<34}{median:>10.2f}{swung:>9.2f}{balance:>9.2f}{p99:>9.2f}{worst:>9.1f}   {trees[name]}")
     this, previous = rows["this tree"], rows["previous tree"]
     print(f"this / previous tree, median: {this[0] / previous[0]:.3f}x; swing-up scans' median: "
-          f"{this[1] / previous[1]:.3f}x")
+          f"{this[1] / previous[1]:.3f}x; balance scans' median: {this[2] / previous[2]:.3f}x")
+    def median(round_: list[list[int]]) -> float:
+        return statistics.median(n for scans in round_ for n in scans)
+
+    paired = sorted(median(a) / median(b) for a, b in zip(times["this tree"], times["previous tree"]))
+    print(f"round by round (each round's two processes back to back), this / previous median: "
+          f"{statistics.median(paired):.3f}x median of {rounds}, {paired[0]:.3f}-{paired[-1]:.3f}x")
 
 
-def figures(passes: list[list[int]], swing: int) -> tuple[float, float, float, float]:
-    """Median, the swing-up scans' median (the first ``swing`` of each pass), p99 and max, µs."""
+def figures(passes: list[list[int]], swing: int) -> tuple[float, float, float, float, float]:
+    """Median, the swing-up scans' median (the first ``swing`` of each pass), the balance scans' median (the
+    rest), p99 and max, µs."""
     ns = sorted(n for scans in passes for n in scans)
     swung = statistics.median(n for scans in passes for n in scans[:swing])
-    return (statistics.median(ns) / 1e3, swung / 1e3, ns[min(len(ns) - 1, int(0.99 * len(ns)))] / 1e3,
+    balance = statistics.median(n for scans in passes for n in scans[swing:])
+    return (statistics.median(ns) / 1e3, swung / 1e3, balance / 1e3, ns[min(len(ns) - 1, int(0.99 * len(ns)))] / 1e3,
             ns[-1] / 1e3)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=5)
+    parser.add_argument("--passes", type=int, default=10, help="with --against: timed passes per process")
     parser.add_argument("--against", type=Path, help="another checkout whose default flow to time beside this one")
     args = parser.parse_args()
     profile = load_profile("cp1h-cart")
     if args.against is not None:
-        against(profile, args.against, args.rounds)
+        against(profile, args.against, args.rounds, args.passes)
         return
     inputs, swing = recorded_inputs(profile)
     dt = profile.scan.period
@@ -154,10 +170,10 @@ def main() -> None:
         assert program.fault is None, (name, program.fault)
     print(f"per scan, {args.rounds} x {len(inputs)} scans of a recorded swing-up + balance (measured under the "
           f"shared machine's load); swing-up: the {swing} scans before the catch")
-    print(f"{'program':<34}{'median µs':>10}{'swing-up':>9}{'p99 µs':>9}{'max µs':>9}")
+    print(f"{'program':<34}{'median µs':>10}{'swing-up':>9}{'balance':>9}{'p99 µs':>9}{'max µs':>9}")
     rows = {name: figures(passes, swing) for name, passes in times.items()}
-    for name, (median, swung, p99, worst) in rows.items():
-        print(f"{name:<34}{median:>10.2f}{swung:>9.2f}{p99:>9.2f}{worst:>9.1f}")
+    for name, (median, swung, balance, p99, worst) in rows.items():
+        print(f"{name:<34}{median:>10.2f}{swung:>9.2f}{balance:>9.2f}{p99:>9.2f}{worst:>9.1f}")
     ratio = rows["plc-flow"][0] / rows["plc-flow-seed"][0]
     print(f"default / seed flow, median: {ratio:.2f}x; budget 10 µs median of a 10 ms scan")
 
