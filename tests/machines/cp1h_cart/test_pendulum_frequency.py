@@ -134,3 +134,48 @@ def test_the_flow_holds_its_estimate_while_it_balances():
     caught = int(np.argmax(region == INVERTED))
     assert np.all(omega0[caught + 1:] == omega0[caught + 1])
     assert abs(omega0[-1] ** 2 / NOMINAL - 1.0) < 0.005
+
+
+class _Calls:
+    """A FrequencyRung that logs which of update/hold each scan called (the flow's wiring, not the rung's maths)."""
+
+    def __init__(self, real: FrequencyRung, log: list[str]) -> None:
+        self.real, self.log = real, log
+
+    def update(self, angle, position, h):
+        self.log.append("update")
+        return self.real.update(angle, position, h)
+
+    def hold(self):
+        self.log.append("hold")
+        return self.real.hold()
+
+    def __getattr__(self, name):
+        return getattr(self.real, name)
+
+
+def test_the_flow_samples_while_it_swings_and_holds_once_on_entering_the_inverted_region():
+    """The previous scan's region decides: a sample after a pendulum-region scan; entering the inverted region (the
+    first scan of a run started upright too) holds the rung once, and no scan in balance calls it again."""
+    from rtctl.scaling.linear import ChannelScaling
+    from rtctl.scan.runtime import new_image
+
+    profile = load_profile("cp1h-cart")
+    program = build_program(profile, None)
+    image = new_image(profile)
+    program.bind(image)
+    log: list[str] = []
+    program.frequency_rung = _Calls(program.frequency_rung, log)
+    channel = next(c for c in profile.io.inputs if c.name == "pendulum_angle")
+    to_raw = ChannelScaling(channel.scaling, channel.name).to_raw
+    program.start(0.0)
+    per_scan = []
+    for t, degrees in enumerate([0.0, 1.0, 0.5, 120.0, 121.0, 122.0, 0.0, 0.2]):  # upright, a fall, caught
+        image.raw_inputs[program.angle_index] = float(to_raw(math.radians(degrees)))
+        image.inputs[program.position_index] = 0.0
+        del log[:]
+        assert program.scan(t * H, H, image) is None
+        per_scan.append(tuple(log))
+    assert per_scan == [("update", "hold"), (), (), (), ("update",), ("update",), ("update", "hold"), ()]
+    omega0 = program.trace[program.trace_names.index("omega0")]
+    assert omega0 == math.sqrt(program.frequency_rung.omega0_sq)
