@@ -24,8 +24,10 @@ print the summary, with ``--no-figures``):
 Every variant runs once on a one-trial campaign before the rounds (byte code
 written, each search path's entry-point cache filled, as after an install;
 ``PYTHONDONTWRITEBYTECODE`` is dropped, as in ``bench_startup``).  Rounds run
-every variant once in rotating order, so that load from other jobs
-drifts over all alike; the median of the rounds is compared.  Every variant's
+every variant once, in an order that puts each variant right after each
+other one equally often (:func:`balanced_orders`), so that load from other
+jobs, and what one variant leaves behind on the host for the next, falls on
+all alike; the median of the rounds is compared.  Every variant's
 rows must be those of the inline run (timings aside), in every round.  Also
 reported: the simulated work per trial in each (``sim_s``: how fast a trial
 runs in that engine's workers), the CPU time of each variant's process tree
@@ -210,6 +212,26 @@ def cold_setup() -> float:
     return float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout)
 
 
+def balanced_orders(names: list[str], rounds: int) -> list[list[str]]:
+    """The order of the variants in each round: a Williams design, each variant after each other one equally often.
+
+    Rotating one list (round r starts with variant r) keeps every variant behind the same one in every round, so
+    whatever a run leaves behind on the host (a busy or an idle second core for the next seconds) always lands on
+    the same successor: measured so, two variants running the same workers (``pool`` and ``pool-parquet``, the
+    second only writing the rows at the end) differed by 12 % per trial.  Williams' Latin square (n rows for an
+    even count n, 2n for an odd one: each row and its reverse) puts every variant right after every other one
+    once per cycle of rows; the rounds go through the rows in turn.
+    """
+    n = len(names)
+    first = [0]
+    for k in range(1, n):
+        first.append((k + 1) // 2 if k % 2 else n - k // 2)
+    rows = [[(x + i) % n for x in first] for i in range(n)]
+    if n % 2:
+        rows += [row[::-1] for row in rows]
+    return [[names[x] for x in rows[r % len(rows)]] for r in range(rounds)]
+
+
 def variants(spec: str, work: str, workers: int, scheduler: str, tree: str | None):
     """name -> (label, argv for round r, environment, results path for round r)."""
     env = dict(os.environ)
@@ -287,8 +309,7 @@ def main() -> int:
             cpus = {name: [] for name in names}
             sims = {name: [] for name in names}
             same = {name: True for name in names}
-            for r in range(args.rounds):
-                order = names[r % len(names):] + names[:r % len(names)]      # rotate: load drift hits all alike
+            for r, order in enumerate(balanced_orders(names, args.rounds)):
                 for name in order:
                     _, argv, env, path = table[name]
                     before = tree_cpu()
@@ -309,7 +330,7 @@ def main() -> int:
     n = args.trials
     wall = {name: statistics.median(walls[name]) for name in names}
     print(f"campaign benchmark: {n} trials of {args.duration:g} s (quanser-rip LQR, 1 kHz), {args.workers} workers, "
-          f"{cores} cores, {args.rounds} rounds in rotating order, each variant a fresh interpreter timed to its "
+          f"{cores} cores, {args.rounds} rounds, each variant after each other equally often, each variant a fresh interpreter timed to its "
           f"exit; load average {load[0]:.1f} at start, {end_load[0]:.1f} at end (other jobs share the machine)")
     print(f"cold set-up of one process (imports, profile, LQR design): {setup:.2f} s, paid once per worker")
     print(f"what the machine gives now: {cores} bare processes on a pure-Python loop run "
@@ -322,6 +343,11 @@ def main() -> int:
         print(f"{label:<46}{wall[name]:>8.2f}{wall['inline'] / wall[name]:>10.2f}x{wall['pool'] / wall[name]:>10.2f}x"
               f"{wall['pool-parquet'] / wall[name]:>13.2f}x{statistics.median(sims[name]) / n:>13.3f}"
               f"{statistics.median(cpus[name]):>8.2f}   " + " ".join(f"{w:.2f}" for w in walls[name]))
+    for name in ("workers", "tree"):
+        if name in walls:
+            paired = sorted(p / w for p, w in zip(walls["pool"], walls[name]))
+            print(f"Pool({args.workers}).map / {table[name][0]}, round by round (the two in the same round): "
+                  f"{statistics.median(paired):.2f}x median, {paired[0]:.2f}-{paired[-1]:.2f}x")
     print("CPU s: the process tree's (the command and its worker processes), median of rounds; the Dask variant's "
           "counts its command only, the cluster's workers are not its children")
     print(f"the two-worker Dask cluster's own start-up (before the rounds, not in its wall times): {start_dask:.1f} s")
