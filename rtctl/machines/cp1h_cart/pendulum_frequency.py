@@ -24,7 +24,8 @@ squares: the rod does not change while it runs).  In the PLC's instructions:
 
 **When it takes samples**: while the pendulum swings (the flow runs this rung
 unless its previous scan was in the inverted region, and calls
-:meth:`FrequencyRung.hold` while it balances).  By the catch the estimate is within 0.1 % of the rod's
+:meth:`FrequencyRung.hold` once, on the scan the pendulum enters the inverted region; the rung
+is not called again until it swings).  By the catch the estimate is within 0.1 % of the rod's
 ω0²; in balance the angle moves by milliradians, the regressor is mostly the
 cart's acceleration, which there is the controllers' reaction to the measured
 angle with its quantisation and noise, and the plain least squares drifted
