@@ -17,7 +17,9 @@ whatever a command leaves behind, spreads over all of them):
   last is the issue's baseline for ``run quanser-rip --fast 0.01 s``).
 
 Prints the median wall time per command and variant and the ratio to
-``lean``; ``--json`` writes them.
+``lean``, then the goal's ratio (``run quanser-rip --fast 0.01 s`` over
+``import numpy, yaml``): of the medians, and round by round (the command over
+the floor measured in the same round, seconds apart); ``--json`` writes the medians.
 
     python -m benchmarks.bench_startup [--rounds 7] [--baseline-tree DIR] [--json FILE]
 """
@@ -44,6 +46,8 @@ COMMANDS = {
 }
 EAGER = "import filterpy.kalman, scipy.stats, scipy.linalg"
 FLOORS = {"python -c pass": "pass", "import numpy": "import numpy", "import numpy, yaml": "import numpy, yaml"}
+#: the issue's figure: this command against this floor (both lean, the same round's)
+GOAL = ("run quanser-rip --fast 0.01 s", "import numpy, yaml")
 
 
 def _cli(args: list[str], preload: str = "") -> list[str]:
@@ -66,8 +70,8 @@ def _has_filterpy() -> bool:
     return subprocess.run([sys.executable, "-c", "import filterpy"], capture_output=True).returncode == 0
 
 
-def measure(rounds: int, baseline_tree: Path | None) -> dict[str, dict[str, float]]:
-    """Median seconds per command and variant."""
+def measure(rounds: int, baseline_tree: Path | None) -> dict[str, dict[str, list[float]]]:
+    """Seconds per command and variant, one per round, in round order."""
     here = Path(__file__).resolve().parent.parent
     env = dict(os.environ, RTCTL_PROFILES=str(here / "firmware_profiles"))
     env.pop("PYTHONDONTWRITEBYTECODE", None)   # the warm-up run leaves byte code, as an install does
@@ -99,8 +103,7 @@ def measure(rounds: int, baseline_tree: Path | None) -> dict[str, dict[str, floa
             for variant in order:
                 samples[label].setdefault(variant, []).append(seconds_to_exit(*variants[variant](args)))
     shutil.rmtree(cache, ignore_errors=True)
-    return {label: {variant: statistics.median(values) for variant, values in by_variant.items()}
-            for label, by_variant in samples.items()}
+    return samples
 
 
 def main() -> None:
@@ -109,7 +112,9 @@ def main() -> None:
     parser.add_argument("--baseline-tree", type=Path, help="another source tree to time beside this one")
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
-    results = measure(args.rounds, args.baseline_tree)
+    samples = measure(args.rounds, args.baseline_tree)
+    results = {label: {variant: statistics.median(values) for variant, values in by_variant.items()}
+               for label, by_variant in samples.items()}
     variants = sorted({v for r in results.values() for v in r}, key=["lean", "eager", "baseline-tree"].index)
     print(f"start-up, median of {args.rounds} rounds, seconds (ratio to lean); {sys.executable}")
     print(f"{'command':<30}" + "".join(f"{v:>22}" for v in variants))
@@ -117,6 +122,10 @@ def main() -> None:
         lean = by_variant["lean"]
         cells = [f"{by_variant[v]:8.3f} ({by_variant[v] / lean:4.2f}x)" if v in by_variant else "-" for v in variants]
         print(f"{label:<30}" + "".join(f"{c:>22}" for c in cells))
+    command, floor = samples[GOAL[0]]["lean"], samples[GOAL[1]]["lean"]
+    paired = sorted(c / f for c, f in zip(command, floor))
+    print(f"{GOAL[0]} / {GOAL[1]}: {results[GOAL[0]]['lean'] / results[GOAL[1]]['lean']:.2f}x (medians); round by "
+          f"round {statistics.median(paired):.2f}x median, {paired[0]:.2f}-{paired[-1]:.2f}x; goal <= 1.5x")
     if args.json:
         args.json.write_text(json.dumps(results, indent=2))
 
