@@ -330,8 +330,9 @@ def main() -> int:
     n = args.trials
     wall = {name: statistics.median(walls[name]) for name in names}
     print(f"campaign benchmark: {n} trials of {args.duration:g} s (quanser-rip LQR, 1 kHz), {args.workers} workers, "
-          f"{cores} cores, {args.rounds} rounds, each variant after each other equally often, each variant a fresh interpreter timed to its "
-          f"exit; load average {load[0]:.1f} at start, {end_load[0]:.1f} at end (other jobs share the machine)")
+          f"{cores} cores, {args.rounds} rounds, each variant after each other equally often, each variant a fresh "
+          f"interpreter timed to its exit; load average {load[0]:.1f} at start, {end_load[0]:.1f} at end (other "
+          f"jobs share the machine)")
     print(f"cold set-up of one process (imports, profile, LQR design): {setup:.2f} s, paid once per worker")
     print(f"what the machine gives now: {cores} bare processes on a pure-Python loop run "
           f"{ceilings[0]:.2f}x / {ceilings[1]:.2f}x faster than one (before / after); that is the ceiling "

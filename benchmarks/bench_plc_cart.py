@@ -131,10 +131,8 @@ def against(profile, other: Path, rounds: int, passes: int) -> None:
     this, previous = rows["this tree"], rows["previous tree"]
     print(f"this / previous tree, median: {this[0] / previous[0]:.3f}x; swing-up scans' median: "
           f"{this[1] / previous[1]:.3f}x; balance scans' median: {this[2] / previous[2]:.3f}x")
-    def median(round_: list[list[int]]) -> float:
-        return statistics.median(n for scans in round_ for n in scans)
-
-    paired = sorted(median(a) / median(b) for a, b in zip(times["this tree"], times["previous tree"]))
+    paired = sorted(figures(this_round, swing)[0] / figures(previous_round, swing)[0]
+                    for this_round, previous_round in zip(times["this tree"], times["previous tree"]))
     print(f"round by round (each round's two processes back to back), this / previous median: "
           f"{statistics.median(paired):.3f}x median of {rounds}, {paired[0]:.3f}-{paired[-1]:.3f}x")
 
